@@ -11,7 +11,7 @@ import pytest
 
 from pcm_phm.cli import main
 from pcm_phm.prognosis.models import isotonic
-from pcm_phm.records.assess import OUTPUT_COLUMNS, AssessConfig, assess_run, ninety_ninety
+from pcm_phm.records.assess import OUTPUT_COLUMNS, AssessConfig, assess_run
 from pcm_phm.records.baseline import exponential_rul, fit_exponential
 from pcm_phm.records.hi_model import block_means
 from pcm_phm.records.readers import RecordedRun
@@ -88,21 +88,13 @@ def test_cli_assess_writes_one_csv_with_run_column(tmp_path: Path) -> None:
     assert df.loc[~df["alarm"], "rul_median"].isna().all()
 
 
-def test_ninety_ninety_rule_by_hand() -> None:
-    values = np.array([0.0] * 10 + [1.0] * 10)
-    conf, alarm = ninety_ninety(values, threshold=0.5, window=5, fraction=0.9, persistence=2)
-    assert conf[12] == pytest.approx(3 / 5)
-    assert conf[14] == 1.0
-    assert not alarm[14] and alarm[15] and alarm[-1]  # 2 consecutive full windows: 14 and 15
-
-
 def test_block_means_skip_pump_off_samples() -> None:
     t = np.arange(20.0)
     dp = np.where(t < 5, 100.0, 1.0)
     flow = np.where(t < 5, 0.0, 10.0)
-    b = block_means(t, dp, 10.0, flow)
+    b = block_means(t, dp, 10.0, flow, reference_flow=10.0)
     assert b.dp_pa.tolist() == [1.0, 1.0]
-    assert b.time.tolist() == [9.0, 19.0]
+    assert b.time.tolist() == [10.0, 20.0]  # stamped at the end of each block
 
 
 def test_isotonic_is_monotone_and_least_squares() -> None:

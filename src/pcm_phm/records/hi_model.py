@@ -60,56 +60,18 @@ from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
 from pcm_phm.prognosis.models import isotonic
+from pcm_phm.records.blocks import Blocks, block_means
+
+__all__ = [
+    "Blocks",
+    "block_means",
+    "HIPrior",
+    "HIDegradationModel",
+    "default_prior",
+    "fit_hi_prior",
+]
 
 FloatArray = NDArray[np.float64]
-
-
-# --------------------------------------------------------------------------------------------
-# observations: block means
-@dataclass(frozen=True)
-class Blocks:
-    """Block means of a run: ``time`` (end of each block) [time unit], ``dp_pa`` [Pa]."""
-
-    time: FloatArray
-    dp_pa: FloatArray
-
-
-def block_means(
-    time: FloatArray,
-    dp_pa: FloatArray,
-    block_dt: float,
-    flow: FloatArray | None = None,
-    min_flow_fraction: float = 0.5,
-) -> Blocks:
-    """Average samples in consecutive blocks of ``block_dt`` [time unit] from the first sample.
-
-    Samples where the flow is below ``min_flow_fraction`` of the run's median flow (pump not
-    delivering: start-up, stop) are left out when ``flow`` is given. A block's time is the time
-    of its last sample, so the value at time t only uses samples up to t (causal). Empty blocks
-    are dropped.
-
-    >>> b = block_means(np.arange(10.0), np.arange(10.0), 5.0)
-    >>> b.time.tolist(), b.dp_pa.tolist()
-    ([4.0, 9.0], [2.0, 7.0])
-    """
-    if not block_dt > 0:
-        raise InputError("block_dt", block_dt, "a positive time step")
-    t = np.asarray(time, dtype=float)
-    z = np.asarray(dp_pa, dtype=float)
-    keep = np.ones(t.size, dtype=bool)
-    if flow is not None:
-        q = np.asarray(flow, dtype=float)
-        med = np.median(q[q > 0]) if np.any(q > 0) else 0.0
-        keep = q >= min_flow_fraction * med
-    idx = np.floor((t - t[0]) / block_dt + 1e-9).astype(np.int64)
-    idx_k = idx[keep]
-    n_blocks = int(idx[-1]) + 1
-    counts = np.bincount(idx_k, minlength=n_blocks)
-    sums = np.bincount(idx_k, weights=z[keep], minlength=n_blocks)
-    ok = counts > 0
-    ends = np.full(n_blocks, -np.inf)
-    np.maximum.at(ends, idx_k, t[keep])  # a block's time: its last sample used
-    return Blocks(time=ends[ok], dp_pa=sums[ok] / counts[ok])
 
 
 # --------------------------------------------------------------------------------------------
@@ -174,36 +136,61 @@ class Templates:
 
 
 def template_from_run(
-    blocks: Blocks, failure_dp_pa: float, smooth_blocks: int = 9, tail_blocks: int = 5
+    blocks: Blocks,
+    failure_dp_pa: float,
+    smooth_blocks: int = 9,
+    tail_blocks: int = 5,
+    eol: float | None = None,
 ) -> tuple[FloatArray, float, float, FloatArray]:
     """Template of one run-to-failure run: ``(Y on the block grid, end slope, life, residuals)``.
 
-    Y is the moving average (``smooth_blocks``) of the block means up to the first block above
-    ``failure_dp_pa``, in log, made non-decreasing (isotonic regression), resampled on a uniform
-    grid of the median block step from the first block (u = 0); the end slope is the mean slope
-    of the last ``tail_blocks`` points; residuals are block means minus the smoothed curve [Pa].
+    The end of life is ``eol`` (the first raw sample at or above ``failure_dp_pa``, in the run's
+    time) when given, else the first block mean above it. Y is the moving average
+    (``smooth_blocks``) of the block means up to the end of life, in log, made non-decreasing
+    (isotonic regression), resampled on a uniform grid of the median block step from the run's
+    first sample (``blocks.start``, u = 0, the new filter; the first block if unknown). With ``eol`` the curve is closed by the point (eol, ln dP_fail), so that a
+    record which stops as soon as the rig reaches its threshold (only its last raw samples touch
+    it; no block mean exceeds it) still gives a template whose life is its end of life. The end
+    slope is the mean slope of the last ``tail_blocks`` grid points; residuals are block means
+    minus the smoothed curve [Pa].
     """
-    above = np.flatnonzero(blocks.dp_pa > failure_dp_pa)
-    if above.size == 0:
-        raise InputError(
-            "train", "run", "run-to-failure training runs (dP must cross --failure-dp)"
-        )
-    end = int(above[0])
-    t = blocks.time[: end + 1] - blocks.time[0]
+    h_fail = float(np.log(failure_dp_pa))
+    if eol is not None and np.isfinite(eol):
+        end = int(np.searchsorted(blocks.time, eol, side="right")) - 1
+        if end < 1:
+            raise InputError("train", "run", "run-to-failure runs at least two blocks long")
+    else:
+        above = np.flatnonzero(blocks.dp_pa > failure_dp_pa)
+        if above.size == 0:
+            raise InputError(
+                "train", "run", "run-to-failure training runs (dP must reach --failure-dp)"
+            )
+        end = int(above[0])
+        eol = None
+    t_start = float(blocks.time[0]) if blocks.start is None else float(blocks.start)
+    t = blocks.time[: end + 1] - t_start
     z = blocks.dp_pa[: end + 1]
     smooth = moving_average(z, smooth_blocks)
     floor = 1e-3 * failure_dp_pa
     y = isotonic(np.log(np.maximum(smooth, floor)))
     du = float(np.median(np.diff(blocks.time)))
+    if eol is not None:
+        life_t = max(float(eol - t_start), float(t[-1]))
+        if life_t > t[-1] + 1e-12 * du:
+            t = np.r_[t, life_t]
+            y = np.r_[y, max(float(y[-1]), h_fail)]
+        else:
+            y[-1] = max(float(y[-1]), h_fail)
     grid = np.arange(0.0, t[-1] + 0.5 * du, du)
     yg = np.interp(grid, t, y)
     n_tail = min(tail_blocks, yg.size - 1)
     slope = (yg[-1] - yg[-1 - n_tail]) / (n_tail * du) if n_tail > 0 else 0.0
-    life = (
-        float(np.interp(np.log(failure_dp_pa), yg, grid))
-        if yg[-1] >= np.log(failure_dp_pa)
-        else float(grid[-1])
-    )
+    if eol is not None:
+        life = float(eol - t_start)
+    elif yg[-1] >= h_fail:
+        life = float(np.interp(h_fail, yg, grid))
+    else:
+        life = float(grid[-1])
     return yg, float(max(slope, 0.0)), life, z - smooth
 
 
@@ -237,6 +224,9 @@ class HIPrior:
         Block length the prior was learnt with [time unit].
     n_train : int
         Number of training runs (0 for the weak default).
+    reference_flow : float or None
+        Median delivering flow of the training runs (flow unit of the files): the reference of
+        the pump-off sample rejection.
     """
 
     templates: Templates
@@ -254,6 +244,7 @@ class HIPrior:
     baseline_dp_pa: FloatArray | None
     block_dt: float
     n_train: int = 0
+    reference_flow: float | None = None
 
     @property
     def lives(self) -> FloatArray:
@@ -278,15 +269,19 @@ class HIPrior:
             "nu": self.nu,
             "block_dt": self.block_dt,
             "n_train": self.n_train,
+            "reference_flow": self.reference_flow,
         }
 
 
 def default_prior(first_blocks: Blocks, failure_dp_pa: float, duration: float) -> HIPrior:
-    """Weak default prior for a run without training data.
+    """Weak default prior for a run without training data, from its first blocks only.
 
-    Level from the run's first blocks (spread 0.3 in ln); plain exponential growth at a rate of
-    ln(dP_fail/dP_0) per record length, log-normal with a spread of 1 (a factor e either way),
-    whose log random-walks by 0.5 over the record; noise from the first blocks' scatter.
+    ``duration`` is the assumed life scale [time unit] (the :class:`~pcm_phm.records.monitor.Monitor`
+    takes the baseline span over 0.15, the share of a life the baseline span is meant to be;
+    never the recording's length). Level from the first blocks (spread 0.3 in ln); plain
+    exponential growth at a rate of ln(dP_fail/dP_0) per ``duration``, log-normal with a spread
+    of 1 (a factor e either way), whose log random-walks by 0.5 over ``duration``; noise from
+    the first blocks' scatter.
     """
     z = first_blocks.dp_pa
     floor = 1e-3 * failure_dp_pa
@@ -325,6 +320,8 @@ def fit_hi_prior(
     rate_walk: float = 0.15,
     switch_per_life: float = 1.0,
     noise_from: str = "curvature",
+    eols: Sequence[float] | None = None,
+    reference_flow: float | None = None,
 ) -> HIPrior:
     """Learn the HI prior from run-to-failure training runs (block means, see :func:`block_means`).
 
@@ -340,14 +337,22 @@ def fit_hi_prior(
     a bias of only a quarter of the curve's second difference; ``"smooth"`` the residuals about
     the moving-average template (biased upwards where the curve bends, at the knee). The
     defaults were chosen by leave-one-condition-out on the PHME20 training runs.
+    ``eols`` are the runs' ends of life from their raw samples (see :func:`template_from_run`);
+    ``reference_flow`` is kept in the prior for the pump-off sample rejection.
     """
     if len(train_blocks) == 0:
         raise InputError("train", [], "at least one run-to-failure training run")
     if noise_from not in ("curvature", "smooth"):
         raise InputError("noise_from", noise_from, "'curvature' or 'smooth'")
     curves, slopes, lives, res2, pred2, base, dts = [], [], [], [], [], [], []
-    for b in train_blocks:
-        yg, slope, life, res = template_from_run(b, failure_dp_pa)
+    if eols is not None and len(eols) != len(train_blocks):
+        raise InputError(
+            "eols", len(eols), f"one end of life per training run ({len(train_blocks)})"
+        )
+    for j, b in enumerate(train_blocks):
+        yg, slope, life, res = template_from_run(
+            b, failure_dp_pa, eol=None if eols is None else float(eols[j])
+        )
         curves.append(yg)
         slopes.append(slope)
         lives.append(life)
@@ -395,6 +400,7 @@ def fit_hi_prior(
         baseline_dp_pa=np.concatenate(base),
         block_dt=du,
         n_train=len(train_blocks),
+        reference_flow=reference_flow,
     )
 
 

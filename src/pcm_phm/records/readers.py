@@ -122,8 +122,9 @@ class RecordedRun:
         return int(self.time.size)
 
     def first_crossing(self, threshold_pa: float) -> float:
-        """First time ``dp_pa`` exceeds ``threshold_pa`` [time unit]; NaN if it never does."""
-        above = np.flatnonzero(self.dp_pa > threshold_pa)
+        """First time ``dp_pa`` is at or above ``threshold_pa`` [time unit]; NaN if it never is
+        (the end of life of a run-to-failure record, also when it is the last sample)."""
+        above = np.flatnonzero(self.dp_pa >= threshold_pa)
         return float(self.time[above[0]]) if above.size else float("nan")
 
 
