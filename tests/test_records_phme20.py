@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from pcm_phm.io import write_json_atomic
@@ -32,23 +33,50 @@ def test_loader_reads_all_runs_and_end_of_life() -> None:
 
 
 @needs_data
-def test_subset_validation_beats_baseline(tmp_path: Path) -> None:
+def test_leave_one_condition_out_subset_beats_baseline(tmp_path: Path) -> None:
+    """On training runs only (the validation runs are a held-out set no test asserts on)."""
     res = validate_phme20(
         DATA,
         config=AssessConfig(n_particles=300, predict_every=4.0),
-        loco=False,
-        validation_samples=(13, 45),
-        training_samples=(1, 5, 9, 33, 37, 41, 2, 34),
+        loco=True,
+        validation=False,
+        training_samples=(1, 2, 5, 6, 33, 34),
     )
-    v = res["validation"]
-    assert v["n_detected"] == 2
+    assert "validation" not in res and all(r["split"].startswith("loco") for r in res["runs"])
+    v = res["loco"]
+    assert v["n_detected"] == 6 == v["n_runs"] and v["undetected"] == []
     m, b = v["method"], v["baseline"]
     assert m["ra_lambda_0.5"] > 0.6
     assert m["ra_lambda_0.5"] > b["ra_lambda_0.5"] + 0.3
     assert m["mae_s"] < 0.5 * b["mae_s"]
+    for who in ("method", "baseline", "mean_life", "similarity"):
+        lo, hi = v[who]["ra_lambda_0.5_ci"]
+        assert lo <= v[who]["ra_lambda_0.5"] <= hi
     for run in res["runs"]:
         tr = run["trace"]
         assert np.all(np.array(tr["rul_p05_s"]) <= np.array(tr["rul_median_s"]))
+        assert len(tr["similarity_s"]) == len(tr["time_s"])
     out = tmp_path / "phme20.json"
     write_json_atomic(out, res)
     assert out.stat().st_size > 0 and not list(tmp_path.glob("*.tmp"))
+
+
+@needs_data
+def test_phme20_rows_do_not_depend_on_the_log_after_end_of_life() -> None:
+    """The logs go on 25-80 s after clogging; a causal monitor gives the same rows without it."""
+    from dataclasses import replace
+
+    from pcm_phm.records.assess import assess_run, learn_prior
+
+    data = load_phme20(DATA)
+    train = [r for r in data.training if r.meta["sample"] in (1, 5, 33)]
+    run = next(r for r in data.training if r.meta["sample"] == 9)
+    cfg = AssessConfig(n_particles=200, predict_every=4.0)
+    prior = learn_prior(train, data.failure_dp_pa, cfg)
+    eol = run.first_crossing(data.failure_dp_pa)
+    keep = run.time <= eol
+    short = replace(run, time=run.time[keep], dp_pa=run.dp_pa[keep], flow=run.flow[keep])
+    a = assess_run(run, data.failure_dp_pa, prior, cfg).to_pandas()
+    b = assess_run(short, data.failure_dp_pa, prior, cfg).to_pandas()
+    assert len(a) > len(b) > 10
+    pd.testing.assert_frame_equal(a.iloc[: len(b)], b)

@@ -11,7 +11,7 @@ from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "simulate"]
+__all__ = ["__version__", "simulate", "Monitor", "AssessConfig"]
 
 
 def simulate(*args: Any, **kwargs: Any) -> Any:
@@ -19,3 +19,12 @@ def simulate(*args: Any, **kwargs: Any) -> Any:
     from pcm_phm.simulation import simulate as _simulate
 
     return _simulate(*args, **kwargs)
+
+
+def __getattr__(name: str) -> Any:
+    """Lazy exports: :class:`~pcm_phm.records.monitor.Monitor` and its ``AssessConfig``."""
+    if name in ("Monitor", "AssessConfig"):
+        from pcm_phm.records import monitor
+
+        return getattr(monitor, name)
+    raise AttributeError(f"module 'pcm_phm' has no attribute {name!r}")

@@ -1,8 +1,11 @@
 """``pcm-phm assess``: detection and RUL prognosis on recorded runs (CSV or Parquet).
 
-One output CSV with ``time, alarm, confidence, rul_mean, rul_median, rul_p05, rul_p95`` (in the
-input's time unit; RUL empty before detection), and a leading ``run`` column when several files
-are given. ``--train`` gives earlier run-to-failure runs to learn the priors from.
+One output CSV with ``time, alarm, confidence, rul_mean, rul_median, rul_p05, rul_p95,
+rul_censored`` (in the input's time unit; RUL empty before detection; ``rul_censored`` the share
+of the RUL distribution cut at the horizon), and a leading ``run`` column when several files
+are given. ``--train`` gives earlier run-to-failure runs to learn the priors from. Each run is
+assessed causally by :class:`pcm_phm.records.monitor.Monitor`: a row at time t uses only the
+samples before t, never the length or the end of the file.
 """
 
 from __future__ import annotations
@@ -44,6 +47,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         predict_every=args.predict_every,
         baseline=args.baseline,
+        baseline_span=args.baseline_span,
+        block_dt=args.block_dt,
     )
     table = assess_runs(runs, failure_pa, train=train, config=config)
     with atomic_path(out) as tmp:
@@ -73,6 +78,17 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", required=True, help="output CSV")
     p.add_argument("--particles", type=int, default=1000, help="particles (default 1000)")
     p.add_argument("--predict-every", type=float, help="prediction interval [time unit]")
+    p.add_argument(
+        "--block-dt",
+        type=float,
+        help="block length [time unit] (default: the training runs', else 10 sample intervals)",
+    )
+    p.add_argument(
+        "--baseline-span",
+        type=float,
+        help="healthy initial span of each run [time unit] (default: 15 %% of the shortest "
+        "training life, else 30 blocks)",
+    )
     p.add_argument(
         "--baseline", default="run", choices=("run", "train"), help="healthy baseline source"
     )

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -83,12 +84,16 @@ def training_blocks(run: RecordedRun, config: AssessConfig, reference_flow: floa
 
 
 def learn_prior(
-    train: Sequence[RecordedRun], failure_dp_pa: float, config: AssessConfig | None = None
+    train: Sequence[RecordedRun],
+    failure_dp_pa: float,
+    config: AssessConfig | None = None,
+    **prior_options: Any,
 ) -> HIPrior:
     """Fit the HI prior (templates, noise, baseline, reference flow) on run-to-failure runs.
 
     A training run's end of life is its first raw sample at or above ``failure_dp_pa``; a run
-    that never reaches it raises :class:`InputError`.
+    that never reaches it raises :class:`InputError`. ``prior_options`` go to
+    :func:`~pcm_phm.records.hi_model.fit_hi_prior` (noise inflation, clock noise, rate walk...).
     """
     config = config or AssessConfig()
     eols = []
@@ -104,7 +109,7 @@ def learn_prior(
     if ref is None and flows and sum(f.size for f in flows):
         ref = float(np.median(np.concatenate(flows)))
     blocks = [training_blocks(r, config, ref) for r in train]
-    return fit_hi_prior(blocks, failure_dp_pa, eols=eols, reference_flow=ref)
+    return fit_hi_prior(blocks, failure_dp_pa, eols=eols, reference_flow=ref, **prior_options)
 
 
 def assess_run(

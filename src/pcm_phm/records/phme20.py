@@ -20,18 +20,29 @@ scored (Saxena et al. 2010; :mod:`pcm_phm.evaluation.metrics`):
 - ra_mean: mean RA over the predictions t_P ≤ t ≤ t_P + 0.9(t_EoL − t_P) (RA is unbounded
   below as r* → 0, so the last tenth is left out).
 
-The model (:mod:`pcm_phm.records.hi_model`) and its settings were chosen on the
-leave-one-condition-out runs only; the validation runs are never used to tune it.
+The validation runs are a held-out test set: the model (:mod:`pcm_phm.records.hi_model`)
+and its settings were chosen by leave-one-condition-out on the training runs only
+(``bench/phme20_settings.py`` prints that search), no test asserts on the validation runs, and
+they are read once per validation for the reported figure. Every run is assessed causally by
+the online :class:`~pcm_phm.records.monitor.Monitor` (nothing at time t uses the file after t).
+Each summary figure has a 95 % percentile-bootstrap interval over runs (``<metric>_ci``).
 
-The baseline is the exponential extrapolation of :mod:`pcm_phm.records.baseline`, on the same
-block means and at the same prediction times.
+Three baselines, on the same block means and at the same prediction times:
+
+- ``baseline`` — the exponential extrapolation of :mod:`pcm_phm.records.baseline` (no training);
+- ``mean_life`` — the mean training life: r̂ = max(L̄ − (t − t_start), 0);
+- ``similarity`` — a Bayesian similarity model with priors from the training runs: each
+  training template Y_k (the HI model's, :func:`~pcm_phm.records.hi_model.fit_hi_prior`) run
+  at a constant speed s (log-normal prior of the HI model) is scored by the Gaussian likelihood
+  of the block means so far (the HI model's Student-t noise law); r̂ is the posterior
+  median of t_start + L_k/s − t (Wang et al., PHM 2008, with time-warped templates).
 """
 
 from __future__ import annotations
 
 import os
 import time as _time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -39,10 +50,12 @@ from typing import Any
 import numpy as np
 
 from pcm_phm.errors import InputError
+from pcm_phm.evaluation.intervals import bootstrap_ci
 from pcm_phm.evaluation.metrics import alpha_lambda, coverage, relative_accuracy
 from pcm_phm.io import save_figure_atomic
 from pcm_phm.records.assess import AssessConfig, RunAssessment, assess_run, learn_prior
 from pcm_phm.records.baseline import exponential_rul
+from pcm_phm.records.hi_model import HIPrior
 from pcm_phm.records.readers import PSI_TO_PA, RecordedRun, load_phme20
 
 LAMBDAS = (0.25, 0.5, 0.75)
@@ -53,6 +66,9 @@ RA_MEAN_UPTO = 0.9  # mean RA over t_P <= t <= t_P + 0.9 (t_EoL - t_P): RA blows
 # seeds 0-2 is about ±0.01 with 1000 particles and about ±0.003 with 4000
 VALIDATION_PARTICLES = 4000
 DEFAULT_DATA_DIRS = ("../shared/data/phme20", "/work/shared/data/phme20")
+BASELINES = ("baseline", "mean_life", "similarity")
+SIMILARITY_SPEEDS = np.geomspace(0.4, 2.5, 121)
+"""Speed grid of the similarity baseline [-] (the training lives span a factor 1.6)."""
 
 
 def find_data_dir(data_dir: str | os.PathLike[str] | None = None) -> Path:
@@ -71,13 +87,78 @@ def find_data_dir(data_dir: str | os.PathLike[str] | None = None) -> Path:
     )
 
 
+def similarity_rul(
+    prior: HIPrior, time: Any, dp_pa: Any, t_start: float, t_pred: Any, horizon: float
+) -> Any:
+    """RUL of the similarity baseline at each of ``t_pred`` from the block means (time, dP) with
+    time ≤ t_pred (see the module docstring) [time unit]."""
+    tpl = prior.templates
+    t = np.asarray(time, dtype=float)
+    z = np.asarray(dp_pa, dtype=float)
+    k_n, s_n = tpl.n_templates, SIMILARITY_SPEEDS.size
+    k = np.repeat(np.arange(k_n, dtype=np.intp), s_n)
+    spd = np.tile(SIMILARITY_SPEEDS, k_n)
+    u = spd[:, None] * (t - t_start)[None, :]  # (K*S, n)
+    level = tpl.level(np.repeat(k[:, None], t.size, axis=1).ravel(), u.ravel()).reshape(u.shape)
+    mean = np.exp(level)  # the HI model's measurement law: Student-t, sigma_a + sigma_rel dP
+    std = np.sqrt(prior.sigma_a_pa**2 + (prior.sigma_rel * mean) ** 2)
+    u2 = ((z[None, :] - mean) / std) ** 2
+    nu = prior.nu
+    nll = 0.5 * (nu + 1.0) * np.log1p(u2 / nu) + np.log(std)
+    sse = 2.0 * np.cumsum(nll, axis=1)
+    log_prior = -0.5 * ((np.log(spd) - prior.log_rate_mean) / prior.log_rate_std) ** 2
+    eol = t_start + tpl.lives[k] / spd
+    out = []
+    for tp in np.atleast_1d(np.asarray(t_pred, dtype=float)):
+        j = int(np.searchsorted(t, tp, side="right")) - 1
+        if j < 0:
+            out.append(float(horizon))
+            continue
+        logw = log_prior - 0.5 * sse[:, j]
+        w = np.exp(logw - logw.max())
+        rul = np.clip(eol - tp, 0.0, horizon)
+        order = np.argsort(rul)
+        cw = np.cumsum(w[order])
+        out.append(float(rul[order][np.searchsorted(cw, 0.5 * cw[-1])]))
+    return np.array(out)
+
+
+def _point_scores(
+    t: Any, r_true: Any, pred: Any, t_p: float, eol: float, early: Any
+) -> dict[str, Any]:
+    """RA at each λ, α-λ, MAE and mean RA of a point predictor (α-λ: inside the cone)."""
+    mass = ((pred >= r_true * (1 - ALPHA)) & (pred <= r_true * (1 + ALPHA))).astype(float)
+    out: dict[str, Any] = {}
+    for lam in LAMBDAS:
+        al = alpha_lambda(t, mass, t_p, eol, lam=lam, beta=BETA)
+        i = al.index
+        out[f"{lam:g}"] = (
+            None
+            if i < 0
+            else {
+                "t_s": float(t[i]),
+                "rul_true_s": float(r_true[i]),
+                "rul_pred_s": float(pred[i]),
+                "ra": float(relative_accuracy(r_true[i], pred[i])),
+                "alpha_lambda_pass": bool(al.passed),
+            }
+        )
+    out["mae_s"] = float(np.mean(np.abs(pred - r_true)))
+    out["ra_mean"] = float(np.mean(relative_accuracy(r_true[early], pred[early])))
+    return out
+
+
 def score_run(
     run: RecordedRun,
     result: RunAssessment,
     failure_dp_pa: float,
     horizon: float,
+    prior: HIPrior | None = None,
 ) -> dict[str, Any]:
-    """Metrics of one assessed run, for the method and for the baseline (see module docstring)."""
+    """Metrics of one assessed run, for the method and the baselines (see module docstring).
+
+    A run never detected before its end of life is listed (``detected: False``) and counts as
+    an α-λ failure in :func:`summarise`."""
     eol = run.first_crossing(failure_dp_pa)
     t_p = result.detection_time
     out: dict[str, Any] = {
@@ -99,9 +180,14 @@ def score_run(
     med = result.rul_median[sel]
     blocks = result.blocks
     assert blocks is not None
+    t_start = float(run.time[0])
     base = np.array(
         [exponential_rul(blocks.time, blocks.dp_pa, float(tp), failure_dp_pa, horizon) for tp in t]
     )
+    preds = {"baseline": base}
+    if prior is not None and prior.n_train > 0:
+        preds["mean_life"] = np.maximum(float(np.mean(prior.lives)) - (t - t_start), 0.0)
+        preds["similarity"] = similarity_rul(prior, blocks.time, blocks.dp_pa, t_start, t, horizon)
     dists = [d for d, s in zip(result.distributions, sel, strict=True) if s]
     mass = np.array(
         [
@@ -109,16 +195,14 @@ def score_run(
             for d, rt in zip(dists, r_true, strict=True)
         ]
     )
-    base_mass = ((base >= r_true * (1 - ALPHA)) & (base <= r_true * (1 + ALPHA))).astype(float)
+    early = t <= t_p + RA_MEAN_UPTO * (eol - t_p)
     method: dict[str, Any] = {}
-    baseline: dict[str, Any] = {}
     for lam in LAMBDAS:
         al = alpha_lambda(t, mass, t_p, eol, lam=lam, beta=BETA)
-        bl = alpha_lambda(t, base_mass, t_p, eol, lam=lam, beta=BETA)
         i = al.index
         key = f"{lam:g}"
         if i < 0:
-            method[key] = baseline[key] = None
+            method[key] = None
             continue
         method[key] = {
             "t_s": float(t[i]),
@@ -130,50 +214,62 @@ def score_run(
             "alpha_mass": float(mass[i]),
             "alpha_lambda_pass": bool(al.passed),
         }
-        baseline[key] = {
-            "t_s": float(t[i]),
-            "rul_true_s": float(r_true[i]),
-            "rul_pred_s": float(base[i]),
-            "ra": float(relative_accuracy(r_true[i], base[i])),
-            "alpha_lambda_pass": bool(bl.passed),
-        }
     method["coverage_90"] = coverage(r_true, result.rul_p05[sel], result.rul_p95[sel])
     method["mae_s"] = float(np.mean(np.abs(med - r_true)))
-    early = t <= t_p + RA_MEAN_UPTO * (eol - t_p)
     method["ra_mean"] = float(np.mean(relative_accuracy(r_true[early], med[early])))
-    baseline["mae_s"] = float(np.mean(np.abs(base - r_true)))
-    baseline["ra_mean"] = float(np.mean(relative_accuracy(r_true[early], base[early])))
     out["method"] = method
-    out["baseline"] = baseline
+    for name, pred in preds.items():
+        out[name] = _point_scores(t, r_true, pred, t_p, eol, early)
     out["trace"] = {
         "time_s": t.tolist(),
         "rul_true_s": r_true.tolist(),
         "rul_median_s": med.tolist(),
         "rul_p05_s": result.rul_p05[sel].tolist(),
         "rul_p95_s": result.rul_p95[sel].tolist(),
-        "baseline_s": base.tolist(),
+        **{f"{name}_s": pred.tolist() for name, pred in preds.items()},
     }
     return out
 
 
-def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Means over runs of the method's and the baseline's metrics."""
+def summarise(runs: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any]:
+    """Means over runs of the method's and the baselines' metrics, each with its 95 % bootstrap
+    interval over runs (``<metric>_ci``, seeded).
+
+    RA(λ) and the mean RA are over the runs detected before their end of life (their count is
+    ``n_detected``); the α-λ pass rates count an undetected run as a failure (denominator
+    ``n_runs``), and the undetected runs are listed in ``undetected``.
+    """
     det = [r for r in runs if r.get("detected")]
-    summary: dict[str, Any] = {"n_runs": len(runs), "n_detected": len(det)}
-    for who in ("method", "baseline"):
+    summary: dict[str, Any] = {
+        "n_runs": len(runs),
+        "n_detected": len(det),
+        "undetected": [r["run"] for r in runs if not r.get("detected")],
+    }
+    k = 0
+
+    def with_ci(s: dict[str, Any], key: str, values: list[float]) -> None:
+        nonlocal k
+        k += 1
+        s[key] = float(np.mean(values)) if values else None
+        s[f"{key}_ci"] = list(bootstrap_ci(values, seed=seed + k)) if values else None
+
+    for who in ("method", *BASELINES):
+        if not any(who in r for r in det):
+            continue
         s: dict[str, Any] = {}
         for lam in LAMBDAS:
             key = f"{lam:g}"
             vals = [r[who][key] for r in det if r[who].get(key) is not None]
-            s[f"ra_lambda_{key}"] = float(np.mean([v["ra"] for v in vals])) if vals else None
-            s[f"alpha_lambda_pass_rate_{key}"] = (
-                float(np.mean([v["alpha_lambda_pass"] for v in vals])) if vals else None
-            )
+            with_ci(s, f"ra_lambda_{key}", [v["ra"] for v in vals])
+            passed = [float(v["alpha_lambda_pass"]) for v in vals]
+            passed += [0.0] * (len(runs) - len(det))  # undetected: an α-λ failure
+            with_ci(s, f"alpha_lambda_pass_rate_{key}", passed)
         s["alpha_lambda_pass_rate"] = s["alpha_lambda_pass_rate_0.5"]
-        s["mae_s"] = float(np.mean([r[who]["mae_s"] for r in det])) if det else None
-        s["ra_mean"] = float(np.mean([r[who]["ra_mean"] for r in det])) if det else None
+        s["alpha_lambda_pass_rate_ci"] = s["alpha_lambda_pass_rate_0.5_ci"]
+        with_ci(s, "mae_s", [r[who]["mae_s"] for r in det])
+        with_ci(s, "ra_mean", [r[who]["ra_mean"] for r in det])
         if who == "method":
-            s["coverage_90"] = float(np.mean([r[who]["coverage_90"] for r in det])) if det else None
+            with_ci(s, "coverage_90", [r[who]["coverage_90"] for r in det])
         summary[who] = s
     summary["detection_fraction_median"] = (
         float(np.median([r["detection_fraction"] for r in det])) if det else None
@@ -186,14 +282,15 @@ def _evaluate(
     train: Sequence[RecordedRun],
     failure_dp_pa: float,
     config: AssessConfig,
+    prior_options: Mapping[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
-    prior = learn_prior(train, failure_dp_pa, config)
+    prior = learn_prior(train, failure_dp_pa, config, **(prior_options or {}))
     horizon = config.horizon_factor * float(prior.lives.max())
     out = []
     for k, run in enumerate(test):
         cfg = replace(config, seed=config.seed + k)
         res = assess_run(run, failure_dp_pa, prior, cfg, keep_distributions=True)
-        out.append(score_run(run, res, failure_dp_pa, horizon))
+        out.append(score_run(run, res, failure_dp_pa, horizon, prior))
     return out
 
 
@@ -204,13 +301,16 @@ def validate_phme20(
     validation_samples: Sequence[int] | None = None,
     training_samples: Sequence[int] | None = None,
     progress: bool = False,
+    prior_options: Mapping[str, Any] | None = None,
+    validation: bool = True,
 ) -> dict[str, Any]:
     """Train on the PHME20 training runs, assess the validation runs (and leave-one-condition-out
     on training when ``loco``); returns a JSON-ready dict with ``method``/``baseline`` summaries
     under ``validation`` and ``loco``, and per-run results under ``runs``.
 
     ``validation_samples`` / ``training_samples`` restrict the runs by sample number (for quick
-    checks); ``config`` defaults to :data:`VALIDATION_PARTICLES` particles and a prediction
+    checks); ``validation=False`` leaves the held-out runs unread (setting searches, tests);
+    ``prior_options`` go to :func:`~pcm_phm.records.hi_model.fit_hi_prior`; ``config`` defaults to :data:`VALIDATION_PARTICLES` particles and a prediction
     every 2 s.
     """
     config = config or AssessConfig(n_particles=VALIDATION_PARTICLES, predict_every=2.0)
@@ -236,13 +336,16 @@ def validate_phme20(
             "particle filter, HI = dP following training-run templates on a learnt clock speed"
         ),
         "baseline_name": "exponential extrapolation dP = a + b exp(c t) of the data so far",
+        "mean_life_name": "mean life of the training runs",
+        "similarity_name": "Bayesian similarity: training templates at a constant speed",
     }
-    val_runs = _evaluate(valid, train, fail, config) if valid else []
+    val_runs = _evaluate(valid, train, fail, config, prior_options) if valid and validation else []
     for r in val_runs:
         r["split"] = "validation"
     if progress:
         print(f"validation: {len(val_runs)} runs in {_time.perf_counter() - t_start:.1f} s")
-    result["validation"] = summarise(val_runs)
+    if validation:
+        result["validation"] = summarise(val_runs, seed=config.seed)
     loco_runs: list[dict[str, Any]] = []
     if loco:
         conditions = sorted({str(r.meta["condition"]) for r in train})
@@ -251,27 +354,28 @@ def validate_phme20(
             rest = [r for r in train if r.meta["condition"] != cond]
             if not rest:
                 continue
-            runs = _evaluate(test, rest, fail, config)
+            runs = _evaluate(test, rest, fail, config, prior_options)
             for r in runs:
                 r["split"] = f"loco:{cond}"
             loco_runs.extend(runs)
             if progress:
                 print(f"loco {cond}: {_time.perf_counter() - t_start:.1f} s")
-        result["loco"] = summarise(loco_runs)
+        result["loco"] = summarise(loco_runs, seed=config.seed)
     result["runs"] = val_runs + loco_runs
     result["elapsed_s"] = _time.perf_counter() - t_start
     return result
 
 
 def format_table(result: dict[str, Any]) -> str:
-    """A plain-text table of the summaries (method beside baseline)."""
+    """A plain-text table of the summaries: the method beside the baselines, each figure with
+    its 95 % bootstrap interval over runs."""
     rows = [
         ("RA(lambda=0.25)", "ra_lambda_0.25", "{:.3f}"),
         ("RA(lambda=0.5)", "ra_lambda_0.5", "{:.3f}"),
         ("RA(lambda=0.75)", "ra_lambda_0.75", "{:.3f}"),
-        ("alpha-lambda pass (0.5)", "alpha_lambda_pass_rate_0.5", "{:.3f}"),
+        ("alpha-lambda pass (0.5)", "alpha_lambda_pass_rate_0.5", "{:.2f}"),
         ("mean RA after detection", "ra_mean", "{:.3f}"),
-        ("90% coverage", "coverage_90", "{:.3f}"),
+        ("90% coverage", "coverage_90", "{:.2f}"),
         ("MAE [s]", "mae_s", "{:.1f}"),
     ]
     lines = []
@@ -279,15 +383,22 @@ def format_table(result: dict[str, Any]) -> str:
         if split not in result:
             continue
         s = result[split]
+        who = [w for w in ("method", *BASELINES) if w in s]
         lines.append(
             f"{split} ({s['n_detected']}/{s['n_runs']} runs detected, detection at "
-            f"{_fmt(s['detection_fraction_median'], '{:.2f}')} of life, median)"
+            f"{_fmt(s['detection_fraction_median'], '{:.2f}')} of life, median; "
+            "95 % bootstrap intervals over runs)"
         )
-        lines.append(f"  {'metric':<26}{'method':>10}{'baseline':>10}")
+        lines.append(f"  {'metric':<26}" + "".join(f"{w:>24}" for w in who))
         for label, key, fmt in rows:
-            m = _fmt(s["method"].get(key), fmt)
-            b = _fmt(s["baseline"].get(key), fmt)
-            lines.append(f"  {label:<26}{m:>10}{b:>10}")
+            cells = []
+            for w in who:
+                v, ci = s[w].get(key), s[w].get(f"{key}_ci")
+                cell = _fmt(v, fmt)
+                if v is not None and ci is not None:
+                    cell += f" [{fmt.format(ci[0])}, {fmt.format(ci[1])}]"
+                cells.append(f"{cell:>24}")
+            lines.append(f"  {label:<26}" + "".join(cells))
     return "\n".join(lines)
 
 
@@ -319,6 +430,8 @@ def plot_validation(result: dict[str, Any], path: str | os.PathLike[str]) -> Non
         ax.fill_between(t, tr["rul_p05_s"], tr["rul_p95_s"], color="C0", alpha=0.3, label="PF 90 %")
         ax.plot(t, tr["rul_median_s"], "C0", lw=1.2, label="PF median")
         ax.plot(t, tr["baseline_s"], "C3--", lw=1.0, label="exp. baseline")
+        if "similarity_s" in tr:
+            ax.plot(t, tr["similarity_s"], "C2:", lw=1.2, label="similarity")
         ax.set_ylim(0, 1.6 * float(rt.max()))
         ax.set_title(f"{r['run']} ({r.get('condition')})", fontsize=9)
         ax.set_xlabel("time [s]")
