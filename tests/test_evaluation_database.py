@@ -86,6 +86,19 @@ def test_predictions_table_and_metrics(result) -> None:  # type: ignore[no-untyp
     g = p[p["history_id"] == 0]
     ra = 1 - np.abs(g["rul_true_fh"] - g["rul_median_fh"]) / g["rul_true_fh"]
     assert per[0]["ra_mean"] == pytest.approx(ra.mean())
+    # the undetected history 2 is listed, fails α-λ and is uncovered
+    assert m["undetected_histories"] == [2] and m["censored_histories"] == []
+    passes = sum(h["alpha_lambda_pass"] for h in m["histories"])
+    assert m["alpha_lambda_pass_rate"] == pytest.approx(passes / 3)
+    assert m["coverage_90_all"] == pytest.approx(
+        (per[0]["coverage_90"] + per[1]["coverage_90"] + 0.0) / 3
+    )
+    inside = (p["rul_p05_fh"] <= p["rul_true_fh"]) & (p["rul_true_fh"] <= p["rul_p95_fh"])
+    assert m["coverage_90"] == pytest.approx(inside.mean())  # pooled over issued predictions
+    for key in ("ra_mean", "cra", "ph_mean_fh", "coverage_50", "coverage_90", "coverage_90_all"):
+        lo, hi = m[f"{key}_ci"]
+        assert lo <= m[key] + 1e-12 and m[key] - 1e-12 <= hi, key
+    assert m["settings"]["ci_seed"] == 3  # the prognosis seed by default
 
 
 def test_to_dir_writes_parquet_and_json(result, tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -245,3 +258,20 @@ def test_kept_projections_are_in_degradation_units(result) -> None:  # type: ign
         d_now = float(row["degradation_est"].iloc[0])
         assert d_now - 0.05 <= med[0] <= d_now + 0.2
     assert longest >= 3
+
+
+def test_detection_at_or_after_eol_is_undetected() -> None:
+    df = database(2, seed=5)
+    eol = df.groupby("history_id")["eol_fh"].first()
+    late = float(df.loc[df["history_id"] == 1, "time_fh"].max())  # last record, after EoL
+    res = prognose_database(
+        df, "F", measurement(), {0: 300.0, 1: late}, hazard_degradation=(0.95, 1.05),
+        n_particles=100, seed=2, prediction_dt_fh=20.0, ci_seed=9,
+        model=OcclusionModel(measurement(), growth_shape="linear", growth_gsd=2.0),
+    )  # fmt: skip
+    m = res.metrics
+    assert late >= eol[1]
+    assert m["undetected_histories"] == [1] and m["n_histories_prognosed"] == 1
+    assert m["alpha_lambda_pass_rate"] <= 0.5  # history 1 fails whatever history 0 does
+    assert m["coverage_90_all"] == pytest.approx(m["histories"][0]["coverage_90"] / 2)
+    assert m["settings"]["ci_seed"] == 9

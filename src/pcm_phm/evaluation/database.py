@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -31,6 +31,7 @@ import pandas as pd
 
 from pcm_phm.errors import InputError
 from pcm_phm.evaluation import metrics as M
+from pcm_phm.evaluation.summary import prognosis_summary
 from pcm_phm.io import atomic_path, write_json_atomic
 from pcm_phm.prognosis.filter import ParticleFilter
 from pcm_phm.prognosis.models import (
@@ -42,6 +43,7 @@ from pcm_phm.prognosis.models import (
 from pcm_phm.prognosis.rul import RULDistribution
 
 TUNER_BOUNDS = (1.0, 10.0)  # the growth-noise std stays in [1, 10] x its prior (inflation only)
+# chosen on the development testing DB (coverage figures in prognose_database's docstring)
 REQUIRED_COLUMNS = ("history_id", "time_fh", "healthy", "degradation", "eol_fh", "rul_fh")
 
 
@@ -66,6 +68,7 @@ class PrognosisSettings:
     beta: float
     alpha_ph: float
     threshold: str = "critical"
+    ci_seed: int = 0
 
 
 @dataclass
@@ -166,6 +169,10 @@ def pcm_model(
     :class:`~pcm_phm.prognosis.models.OcclusionModel` (``changes`` overrides any field).
     """
     phi, a = physics_clogging_law(phi_crit)
+    # Where each setting comes from: growth law, the physics table (no database); growth prior
+    # median 1/1250 per fh, the debris model's 1200 fh design life (scenarios.debris); its GSD,
+    # the noises, the unit/offset bias priors and the noise fraction, set on the development
+    # testing DB (never on the evaluation fleet); d0 = 0 ± 0.01, a new filter is clean.
     base: dict[str, Any] = dict(
         growth_shape="blocking", phi_crit=phi, blocking_exponent=a,
         growth_median_per_fh=1.0 / 1250.0, growth_gsd=2.0, growth_noise_std=3e-3,
@@ -356,32 +363,31 @@ def history_metrics(pred: pd.DataFrame, settings: PrognosisSettings) -> dict[str
 
 
 def summarise(
-    predictions: pd.DataFrame, settings: PrognosisSettings, n_faulty: int
+    predictions: pd.DataFrame,
+    settings: PrognosisSettings,
+    failing: Sequence[int],
+    undetected: Sequence[int] = (),
+    n_faulty: int | None = None,
 ) -> dict[str, Any]:
-    """Aggregate metrics over histories (``ra_mean`` = mean of the per-history mean RA)."""
+    """Aggregate metrics over histories, each with its 95 % interval (``<metric>_ci``).
+
+    ``failing``: every failing history with a known end of life; ``undetected``: those not
+    detected before it; ``n_faulty``: all faulty histories, also those whose filter never reached
+    φ_crit (censored: no RUL to score; default ``len(failing)``). Definitions (an undetected history fails α-λ and is uncovered; RA, CRA
+    and PH are over the prognosed histories) in :mod:`pcm_phm.evaluation.summary`; the bootstrap
+    seed is ``settings.ci_seed``.
+    """
     per = [history_metrics(g, settings) for _, g in predictions.groupby("history_id", sort=True)]
-    nanmean = lambda key: float(np.nanmean([p[key] for p in per])) if per else float("nan")  # noqa: E731
-    pooled = lambda lo, hi: M.coverage(  # noqa: E731
-        predictions["rul_true_fh"], predictions[lo], predictions[hi]
-    )
+    fleet = prognosis_summary(per, predictions, failing, undetected, seed=settings.ci_seed)
     return {
         "feature": settings.feature,
-        "n_histories_faulty": int(n_faulty),
-        "n_histories_prognosed": len(per),
+        "n_histories_faulty": int(len(failing) if n_faulty is None else n_faulty),
+        **fleet,
         "n_predictions": int(len(predictions)),
-        "ra_mean": nanmean("ra_mean"),
-        "cra": nanmean("cra"),
-        "alpha_lambda_pass_rate": float(np.mean([p["alpha_lambda_pass"] for p in per]))
-        if per
-        else float("nan"),
         "alpha": settings.alpha,
         "lambda": settings.lam,
         "beta": settings.beta,
-        "ph_mean_fh": nanmean("ph_fh"),
         "ph_alpha": settings.alpha_ph,
-        "coverage_50": pooled("rul_p25_fh", "rul_p75_fh") if len(predictions) else float("nan"),
-        "coverage_90": pooled("rul_p05_fh", "rul_p95_fh") if len(predictions) else float("nan"),
-        "convergence": nanmean("convergence_fh"),
         "settings": settings.__dict__,
         "histories": per,
     }
@@ -393,26 +399,27 @@ def prognose_database(
     measurement_model: MeasurementModel,
     detections: Mapping[int, float | None],
     *,
-    hazard_degradation: tuple[float, float] = (0.9, 1.1),
-    hazard_median: float | None = 1.0,
-    threshold: str = "critical",
-    phi_crit: float | None = None,
-    n_particles: int = 1000,
+    hazard_degradation: tuple[float, float] = (0.9, 1.1),  # the manifest's band is passed in
+    hazard_median: float | None = 1.0,  # definition: d = 1 is φ_crit (the scored event)
+    threshold: str = "critical",  # development DB: "zone" over-covered (see below)
+    phi_crit: float | None = None,  # the manifest's, else the nominal filter (physics table)
+    n_particles: int = 1000,  # study config [prognosis] particles
     seed: int = 0,
-    model: OcclusionModel | None = None,
-    resampler: str = "systematic",
-    ess_threshold: float | None = None,
-    method: str = "first_passage",
-    prediction_dt_fh: float = 5.0,
-    horizon_fh: float = 10_000.0,
-    start: str = "install",
-    tune_noise: bool = True,
-    estimate_noise: bool = True,
-    alpha: float = 0.2,
-    lam: float = 0.5,
-    beta: float = 0.5,
-    alpha_ph: float = 0.1,
+    model: OcclusionModel | None = None,  # default pcm_model: its priors are commented there
+    resampler: str = "systematic",  # standard SIR choice (Douc & Cappé 2005), not tuned
+    ess_threshold: float | None = None,  # resample every step (plain SIR), not tuned
+    method: str = "first_passage",  # study config [prognosis] method
+    prediction_dt_fh: float = 5.0,  # numerical step [fh], half the snapshot step; not tuned
+    horizon_fh: float = 10_000.0,  # > 8 x the 1200 fh design life (debris model); not tuned
+    start: str = "install",  # development DB (a new filter is known to be clean)
+    tune_noise: bool = True,  # development DB (figures in the docstring)
+    estimate_noise: bool = True,  # development DB
+    alpha: float = 0.2,  # Saxena et al. 2010 (α-λ, α = 0.2)
+    lam: float = 0.5,  # Saxena et al. 2010 (λ = 0.5)
+    beta: float = 0.5,  # Saxena et al. 2010 (β = 0.5)
+    alpha_ph: float = 0.1,  # Saxena et al. 2010 (PH bounds ± 0.1 EoL)
     keep_distributions: int = 1,
+    ci_seed: int | None = None,
 ) -> PrognosisResult:
     """Prognose every detected faulty history of a testing database and score it.
 
@@ -468,6 +475,17 @@ def prognose_database(
         α-λ settings; ``alpha_ph`` the prognostic-horizon bound as a fraction of EoL.
     keep_distributions : int
         Keep the RUL distributions of this many histories (for plots).
+    ci_seed : int, optional
+        Seed of the bootstrap intervals of the metrics (default ``seed``).
+
+    Every default above was chosen on the development testing database (the study's
+    ``test-db``, or one of its design and size), on the feature-selection database, or from the
+    cited source, as its comment says; none on the evaluation fleet.
+
+    Faulty histories not detected before their end of life are listed in the metrics
+    (``undetected_histories``) and count as α-λ failures and as uncovered
+    (:mod:`pcm_phm.evaluation.summary`); histories whose filter never reaches φ_crit are
+    ``censored_histories`` (no RUL to score).
     """
     missing = [c for c in (*REQUIRED_COLUMNS, feature) if c not in test_features.columns]
     if missing:
@@ -492,7 +510,7 @@ def prognose_database(
     settings = PrognosisSettings(
         feature, (hz.lo, hz.hi), int(n_particles), int(seed), resampler, ess_threshold, method,
         float(prediction_dt_fh), float(horizon_fh), start, bool(tune_noise), bool(estimate_noise),
-        alpha, lam, beta, alpha_ph, threshold,
+        alpha, lam, beta, alpha_ph, threshold, int(seed if ci_seed is None else ci_seed),
     )  # fmt: skip
 
     faulty = test_features.loc[~test_features["healthy"].astype(bool)]
@@ -509,14 +527,21 @@ def prognose_database(
     pred_rows: list[dict[str, Any]] = []
     track_rows: list[dict[str, Any]] = []
     kept: dict[tuple[int, float], RULDistribution] = {}
-    n_faulty = 0
+    failing: list[int] = []  # faulty with a known end of life
+    undetected: list[int] = []  # of those, no alarm before the end of life
+    censored: list[int] = []  # faulty, filter never reached φ_crit: no RUL to score
     n_kept = 0
     for _, hist in faulty.groupby("history_id", sort=True):
-        n_faulty += 1
         hid = int(hist["history_id"].iloc[0])
+        eol = float(hist["eol_fh"].iloc[0])
+        (failing if math.isfinite(eol) else censored).append(hid)
         t_det = detections.get(hid)
         if t_det is None or not np.isfinite(float(t_det)):
+            if math.isfinite(eol):
+                undetected.append(hid)
             continue
+        if math.isfinite(eol) and float(t_det) >= eol:
+            undetected.append(hid)  # alarmed at or after the end of life: too late
         keep = n_kept < keep_distributions
         p, tr, dists = prognose_history(hist, feature, occl, float(t_det), settings, keep)
         pred_rows += p
@@ -532,5 +557,6 @@ def prognose_database(
     ]  # fmt: skip
     predictions = pd.DataFrame(pred_rows, columns=columns)
     tracks = pd.DataFrame(track_rows)
-    metrics = summarise(predictions, settings, n_faulty)
+    metrics = summarise(predictions, settings, failing, undetected, len(failing) + len(censored))
+    metrics["censored_histories"] = censored
     return PrognosisResult(predictions, tracks, metrics, kept)
