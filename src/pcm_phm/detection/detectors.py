@@ -48,7 +48,8 @@ class DetectorSpec:
     doc: Mapping[str, str] = field(default_factory=dict)
 
 
-# Options every detector accepts (alarm logic).
+# Options every detector accepts (alarm logic). Defaults chosen on development testing DBs and
+# the feature-selection DB (trade-offs in pcm_phm.detection.run), never on the evaluation fleet.
 COMMON_DEFAULTS: dict[str, Any] = {"persistence": 2, "latch": True, "reference_records": "auto"}
 COMMON_DOC = {
     "reference_records": "records at the start of each history (new filter) whose median is aligned "
@@ -125,6 +126,9 @@ def ks(
 SEED_NINETY_NINETY: dict[str, Any] = {"window": 10, "persistence": 1, "reference_records": 0}
 """Options that give the seed's 90/90 rule unchanged (no recentring, no persistence, N = 10)."""
 
+# Where each default comes from: the 0.9 quantile and 0.9 fraction are the seed paper's rule;
+# window, k, h and alpha were chosen on development testing DBs (trade-offs in
+# pcm_phm.detection.run), never on the evaluation fleet.
 DETECTORS: dict[str, DetectorSpec] = {
     "ninety_ninety": DetectorSpec(
         "ninety_ninety",

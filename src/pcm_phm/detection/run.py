@@ -12,10 +12,15 @@ Summary figures:
 * ``false_alarm_rate`` -- share of the healthy histories that ever alarm [-];
 * ``detection_degradation_median`` -- median over the faulty histories that alarm of the
   degradation (occlusion / phi_crit) at the first alarm [-];
-* ``detection_rate`` -- share of the faulty histories that alarm [-].
+* ``detection_rate`` -- share of the faulty histories that alarm before their end of life [-].
 
-Defaults, tuned on the simulated databases (``/tmp/db``: 20 run-to-failure and 10 healthy
-histories, one snapshot of 2 records every 10 fh) and documented with their trade-off:
+Intervals on these figures (Clopper–Pearson, bootstrap) are :func:`pcm_phm.evaluation.summary.
+detection_summary`'s (evaluation sits downstream of detection).
+
+Defaults, tuned on development testing databases of the study's design (``/tmp/db``: 20
+run-to-failure and 10 healthy histories, one snapshot of 2 records every 10 fh; never on the
+study's evaluation fleet), the reference ratio on the feature-selection database, and documented
+with their trade-off:
 
 * ``reference_records = "auto"``: a unit's own offset (parameter draw, viscosity-law error, sensor
   offsets) is 6x the within-unit scatter of ``F_co``; aligning the first snapshot of a new filter
@@ -101,9 +106,17 @@ class DetectionResult:
 
     @property
     def detection_rate(self) -> float:
-        """Share of faulty histories that alarm [-] (NaN without faulty histories)."""
+        """Share of faulty histories that alarm strictly before their end of life [-].
+
+        A history alarmed at or after ``eol_fh`` is a miss; one without a known end of life
+        (never reaching φ_crit) counts when it alarms. NaN without faulty histories.
+        """
         f = self.per_history[~self.per_history["healthy"]]
-        return float(f["alarmed"].mean()) if len(f) else float("nan")
+        if not len(f):
+            return float("nan")
+        t = f["detection_time_fh"].to_numpy(dtype=float)
+        eol = f["eol_fh"].to_numpy(dtype=float)
+        return float(np.mean(np.isfinite(t) & (~np.isfinite(eol) | (t < eol))))
 
     @property
     def detection_degradation_median(self) -> float:
@@ -160,7 +173,8 @@ def recentre(values: np.ndarray, baseline: Baseline, reference_records: int) -> 
 AUTO_REFERENCE_RECORDS = 2
 """Reference length of ``reference_records = "auto"`` when it is used: one snapshot [records]."""
 AUTO_REFERENCE_MAX_RATIO = 0.5
-"""Largest :meth:`Baseline.reference_noise_ratio` for which "auto" recentres [-]."""
+"""Largest :meth:`Baseline.reference_noise_ratio` for which "auto" recentres [-] (set between
+the feature-selection DB's ratios of F_co, 0.38, and F_AS, 1.16; see the module docstring)."""
 
 
 def reference_records_for(baseline: Baseline, options: Mapping[str, Any]) -> int:
