@@ -78,3 +78,24 @@ def test_lvdt_speed_estimate_recovers_a_sine() -> None:
     truth = 0.01 * 2 * np.pi * 1.5 * np.cos(2 * np.pi * 1.5 * t)
     inner = slice(100, -100)
     assert math.sqrt(np.mean((v[inner] - truth[inner]) ** 2)) < 0.02 * np.abs(truth).max()
+
+
+def test_healthy_max_fh_shortens_healthy_histories_only() -> None:
+    import pytest
+
+    from pcm_phm.errors import InputError
+
+    base = make_testing_plan(histories=1, healthy_histories=1, seed=4, config=TE_SMALL)
+    none = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": None}}
+    # absent and None alike: the config (and so the database's config hash) is unchanged
+    assert make_testing_plan(1, 1, seed=4, config=none).config == base.config
+    short_cfg = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 300.0}}
+    short = make_testing_plan(histories=1, healthy_histories=1, seed=4, config=short_cfg)
+    assert short.config["healthy_max_fh"] == 300.0 and short.config != base.config
+    healthy = short.run_task(short.tasks[1])
+    assert healthy["time_fh"].max() == 300.0  # first snapshot at or after 300 fh (150 fh steps)
+    assert base.run_task(base.tasks[1])["time_fh"].max() == 1650.0  # 1.3 x 1200 fh, rounded up
+    pd.testing.assert_frame_equal(short.run_task(short.tasks[0]), base.run_task(base.tasks[0]))
+    bad = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 100.0}}  # < step_fh
+    with pytest.raises(InputError, match="healthy_max_fh"):
+        make_testing_plan(1, 1, seed=4, config=bad)

@@ -9,7 +9,10 @@
   parameters, true fluid law, sensor offsets and wear coefficient drawn once); every hour of
   operation is spent in a condition drawn with the shares; the captured debris (Archard) makes
   the occlusion grow; a snapshot is simulated every ``step_fh`` from a new filter until past
-  the hazard band. Healthy histories have no debris growth (for false-alarm rates).
+  the hazard band. Healthy histories have no debris growth (for false-alarm rates) and run
+  ``min(max_fh, 1.3 x the design life)`` (1560 fh), longer than a failing one; the optional
+  ``healthy_max_fh`` shortens them (a cheaper false-alarm fleet, whose rate is then per
+  ``healthy_max_fh`` of service rather than per filter life).
 
 Every draw comes from ``numpy.random.SeedSequence(master_seed, spawn_key=(kind, index))``,
 so records do not depend on the executor or the number of workers.
@@ -237,6 +240,14 @@ def testing_plan(
     _check_int("--seed", seed, 0)
     if cfg["histories"] + cfg["healthy_histories"] < 1:
         raise InputError("--histories", histories, "at least one history in all")
+    if cfg.get("healthy_max_fh", 0) is None:  # absent and None alike: the default length
+        cfg.pop("healthy_max_fh")  # (kept out of the config, so the config hash is unchanged)
+    if "healthy_max_fh" in cfg:
+        h = cfg["healthy_max_fh"]
+        if isinstance(h, bool) or not isinstance(h, int | float) or not h >= cfg["step_fh"]:
+            raise InputError(
+                "config.testing.healthy_max_fh", h, "a number of flight hours >= step_fh"
+            )
     params, conditions, _, debris = _context()
     consts = _fleet_constants(params)
     k_wear = calibrate_wear_coefficient(conditions, params, debris, consts["phi_crit"])
@@ -311,6 +322,7 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
         phi_h = np.zeros_like(phi_h)
         eol = math.nan
         t_end = min(float(cfg["max_fh"]), 1.3 * debris.target_eol_fh)
+        t_end = min(t_end, float(cfg.get("healthy_max_fh", t_end)))
     else:
         past = np.nonzero(phi_h > hazard_hi)[0]
         t_end = (
