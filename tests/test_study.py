@@ -25,30 +25,81 @@ def quick_study(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+INTERVALS = (
+    "ra_mean",
+    "cra",
+    "alpha_lambda_pass_rate",
+    "coverage_50",
+    "coverage_90",
+    "ph_mean_fh",
+    "detection_degradation_median",
+    "detection_rate",
+    "false_alarm_rate",
+)
+
+
 def test_quick_study_writes_metrics_for_both_features(quick_study: Path) -> None:
     m = json.loads((quick_study / "metrics.json").read_text())
-    for feat in ("F_co", "F_AS"):
-        for key in REQUIRED:
-            assert key in m["features"][feat], (feat, key)
-        assert 0.0 <= m["features"][feat]["false_alarm_rate"] <= 1.0
+    for fleet in (m["features"], m["development"]["features"]):
+        for feat in ("F_co", "F_AS"):
+            for key in REQUIRED:
+                assert key in fleet[feat], (feat, key)
+            assert 0.0 <= fleet[feat]["false_alarm_rate"] <= 1.0
+            for key in INTERVALS:  # every figure with its interval (null when not estimable)
+                ci = fleet[feat][f"{key}_ci"]
+                assert ci is None or (len(ci) == 2 and ci[0] <= ci[1]), (feat, key, ci)
+            assert fleet[feat]["false_alarm_rate_upper95"] >= fleet[feat]["false_alarm_rate"]
+            assert isinstance(fleet[feat]["undetected_histories"], list)
     for stage in (
         "feature_selection_database",
         "testing_database",
         "features_and_ranking",
-        "detection_F_co",
-        "prognosis_F_co",
-        "detection_F_AS",
-        "prognosis_F_AS",
+        "development_detection_F_co",
+        "development_prognosis_F_co",
+        "development_detection_F_AS",
+        "development_prognosis_F_AS",
+        "evaluation_database",
+        "evaluation_detection_F_co",
+        "evaluation_prognosis_F_AS",
         "report",
     ):
         assert m["timings_s"][stage] >= 0.0
+    stages = list(m["timings_s"])  # the evaluation fleet comes after every development stage
+    assert stages.index("evaluation_database") > stages.index("development_prognosis_F_AS")
     assert m["config"]["quick"] is True
     assert 0.8 < m["database"]["phi_crit"] < 1.0
+
+
+def test_two_fleets_own_seeds_and_files(quick_study: Path) -> None:
+    m = json.loads((quick_study / "metrics.json").read_text())
+    ev, dev = m["fleets"]["evaluation"], m["fleets"]["development"]
+    ev_manifest = json.loads((quick_study / "eval-db" / "manifest.json").read_text())
+    dev_manifest = json.loads((quick_study / "test-db" / "manifest.json").read_text())
+    assert ev_manifest["complete"] is True and ev_manifest["kind"] == "testing"
+    assert ev["seed"] == ev_manifest["seed"] == 1000 and dev["seed"] == dev_manifest["seed"] == 1
+    assert ev["healthy_histories"] == m["config"]["evaluation"]["healthy_histories"]
+    assert m["database"]["evaluation_records"] == ev_manifest["n_records"]
+    fleets = (
+        (quick_study, m["features"]),
+        (quick_study / "development", m["development"]["features"]),
+    )
+    for feat in ("F_co", "F_AS"):
+        for folder, fleet in fleets:
+            det = json.loads((folder / f"detection_{feat}.json").read_text())
+            prog = json.loads((folder / f"prognosis_{feat}" / "metrics.json").read_text())
+            assert det["false_alarm_rate_ci"] == fleet[feat]["false_alarm_rate_ci"]
+            assert det["n_healthy"] == fleet[feat]["n_healthy"]
+            assert prog["ra_mean"] == fleet[feat]["ra_mean"] or prog["ra_mean"] is None
+            assert prog["n_histories_faulty"] == fleet[feat]["n_histories_faulty"]
+        assert m["features"][feat]["n_healthy"] == ev["healthy_histories"]
+        assert m["development"]["features"][feat]["n_healthy"] == dev["healthy_histories"]
+        assert (quick_study / "figures" / "development" / f"detection_{feat}.png").is_file()
 
 
 def test_quick_study_report_and_figures(quick_study: Path) -> None:
     html = (quick_study / "report.html").read_text()
     assert "F_co" in html and "78.2" in html
+    assert "Two fleets." in html and "eval-db/" in html
     for name in ("filter_curve.png", "detection_F_co.png", "detection_F_AS.png"):
         assert (quick_study / "figures" / name).stat().st_size > 1000
     ranking = json.loads((quick_study / "ranking.json").read_text())
@@ -59,10 +110,12 @@ def test_rerun_reuses_complete_databases(
     quick_study: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     before = sorted(p.name for p in (quick_study / "fs-db" / "data").iterdir())
+    eval_before = (quick_study / "eval-db" / "manifest.json").read_text()
     assert main(["study", "--quick", "--out", str(quick_study), "--quiet"]) == 0
     m = json.loads((quick_study / "metrics.json").read_text())
     after = sorted(p.name for p in (quick_study / "fs-db" / "data").iterdir())
     assert before == after
+    assert (quick_study / "eval-db" / "manifest.json").read_text() == eval_before
     manifest = json.loads((quick_study / "fs-db" / "manifest.json").read_text())
     assert manifest["complete"] is True and m["database"]["fs_records"] == manifest["n_records"]
 
@@ -84,6 +137,12 @@ def test_bad_config_values_fail_before_any_build(
         ("[study]\nfeatures = ['F_nope']\n", "F_nope"),
         ("[prognosis]\nparticles = 3\n", "config.prognosis.particles"),
         ("[testing]\nwindows = 100\nduration_s = 1.0\n", "config.testing.windows"),
+        ("[evaluation]\nseed = 1\n", "config.evaluation.seed"),  # the development seed
+        ("[evaluation]\nseed = -3\n", "config.evaluation.seed"),
+        ("[evaluation]\nhealthy_histories = -1\n", "config.evaluation.healthy_histories"),
+        ("[evaluation]\nhistories = 0\nhealthy_histories = 0\n", "config.evaluation.histories"),
+        ("[evaluation]\nhealthy_max_fh = 5.0\n", "config.evaluation.healthy_max_fh"),
+        ("[evaluation]\nseeds = 5\n", "config.evaluation.seeds"),
     ):
         cfg = tmp_path / "c.toml"
         cfg.write_text(text)

@@ -1,8 +1,18 @@
-"""The study: the whole PHM design chain, end to end (the seed's §5-8, issue 6).
+"""The study: the whole PHM design chain, end to end (the seed's §5-8, issues 6 and 9).
 
-Stages, in order (each timed): feature-selection database -> testing database -> feature model
-and ranking -> detection -> prognosis with each monitored feature (F_co, F_AS) -> metrics ->
-real-data validation (PHME20) -> report. The study folder layout is documented in
+Stages, in order (each timed): feature-selection database -> development testing database ->
+feature model and ranking -> detection and prognosis with each monitored feature (F_co, F_AS) on
+the development fleet -> the **evaluation fleet** (a second testing database of the same design
+with its own seed, built only now that every setting is frozen) and the same frozen chain on it
+-> metrics -> real-data validation (PHME20) -> report.
+
+Two fleets (issue 9). Every setting of the chain (detector and its options, prognosis priors,
+tuner bounds, thresholds, measurement model) is chosen on the development testing database
+(``test-db``), on the feature-selection database, or from a cited source — never on the
+evaluation fleet (``eval-db``), which is read once per study for the headline figures
+(``metrics.json`` → ``features``); the development figures sit beside them
+(``development.features``). Each figure carries its 95 % interval
+(:mod:`pcm_phm.evaluation.summary`). The study folder layout is documented in
 ``docs/architecture.md``; :func:`run_study` writes it and returns the summary metrics.
 """
 
@@ -24,15 +34,22 @@ from pcm_phm.io import json_safe, write_json_atomic
 DEFAULT_CONFIG: dict[str, Any] = {
     "study": {"seed": 0, "features": ["F_co", "F_AS"], "phme20_data": None},
     "feature_selection": {"levels": 21, "per_level": 200, "duration_s": 2.0, "windows": 4},
-    "testing": {
+    "testing": {  # the development fleet (master seed = study seed + 1)
         "histories": 50,
         "healthy_histories": 25,
         "step_fh": 10.0,
         "duration_s": 1.0,
         "windows": 2,
     },
-    "detection": {"detector": "ninety_ninety"},
-    "prognosis": {"particles": 1000, "method": "first_passage"},
+    # The evaluation fleet: the [testing] design (step_fh, duration_s, windows) with its own
+    # histories and seed. seed None = study seed + EVALUATION_SEED_OFFSET. 60 healthy histories:
+    # >= 59, so that 0 false alarms bound the rate by <= 5 % (one-sided 95 % Clopper-Pearson,
+    # evaluation.intervals.units_for_upper_bound(0.05)). healthy_max_fh None: healthy histories
+    # as long as the development ones (1560 fh); a number shortens them (cheaper, the false-alarm
+    # rate is then per healthy_max_fh of service).
+    "evaluation": {"seed": None, "histories": 50, "healthy_histories": 60, "healthy_max_fh": None},
+    "detection": {"detector": "ninety_ninety"},  # chosen on the development DB (detection.run)
+    "prognosis": {"particles": 1000, "method": "first_passage"},  # development DB
 }
 QUICK_OVERRIDES: dict[str, Any] = {
     "feature_selection": {"levels": 6, "per_level": 12, "duration_s": 0.5, "windows": 2},
@@ -43,8 +60,12 @@ QUICK_OVERRIDES: dict[str, Any] = {
         "duration_s": 0.4,
         "windows": 2,
     },
+    "evaluation": {"histories": 4, "healthy_histories": 3},
     "prognosis": {"particles": 300},
 }
+EVALUATION_SEED_OFFSET = 1000
+"""Default evaluation-fleet master seed = study seed + 1000; the development fleet uses study
+seed + 1, so the two never share a seed (an explicit ``[evaluation] seed`` must differ too)."""
 _ALLOWED = {k: set(v) for k, v in DEFAULT_CONFIG.items()}
 
 
@@ -101,6 +122,37 @@ def _check_values(cfg: dict[str, Any]) -> None:
     seed = cfg["study"]["seed"]
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError("config.study.seed", seed, "an integer >= 0")
+    ev = cfg["evaluation"]
+    ev_seed = ev["seed"]
+    if ev_seed is not None and (
+        isinstance(ev_seed, bool) or not isinstance(ev_seed, int) or ev_seed < 0
+    ):
+        raise InputError("config.evaluation.seed", ev_seed, "an integer >= 0")
+    if evaluation_seed(cfg) == seed + 1:
+        raise InputError(
+            "config.evaluation.seed",
+            ev_seed,
+            f"an integer other than {seed + 1} (the development fleet's seed, study seed + 1)",
+        )
+    for key in ("histories", "healthy_histories"):
+        n = ev[key]
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise InputError(f"config.evaluation.{key}", n, "an integer >= 0")
+    if ev["histories"] + ev["healthy_histories"] < 1:
+        raise InputError("config.evaluation.histories", ev["histories"], "at least one history")
+    h = ev["healthy_max_fh"]
+    step = cfg["testing"]["step_fh"]
+    step = float(step) if isinstance(step, int | float) and not isinstance(step, bool) else 0.0
+    if h is not None and (isinstance(h, bool) or not isinstance(h, int | float) or not h >= step):
+        raise InputError(
+            "config.evaluation.healthy_max_fh", h, f"a number of flight hours >= step_fh ({step})"
+        )
+
+
+def evaluation_seed(cfg: dict[str, Any]) -> int:
+    """Master seed of the evaluation fleet: ``[evaluation] seed``, else study seed + 1000."""
+    ev_seed = cfg["evaluation"]["seed"]
+    return int(cfg["study"]["seed"]) + EVALUATION_SEED_OFFSET if ev_seed is None else int(ev_seed)
 
 
 def _versions() -> dict[str, str]:
@@ -126,21 +178,36 @@ def _default_phme20_dir() -> Path | None:
 
 def _detect_feature(
     feat: str, fs_feat: Any, te_feat: Any, cfg: dict[str, Any], out: Path, figs: Path
-) -> Any:
+) -> tuple[Any, dict[str, Any]]:
+    """Detection on one fleet: ``detection_<feat>.json`` and its figure; (result, summary)."""
     from pcm_phm.detection import run_detection
+    from pcm_phm.evaluation.summary import detection_summary
 
     det = run_detection(fs_feat, te_feat, feat, detector=cfg["detection"]["detector"])
-    write_json_atomic(out / f"detection_{feat}.json", det.to_json())
+    summary = detection_summary(det.per_history, seed=int(cfg["study"]["seed"]))
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / f"detection_{feat}.json", {**det.to_json(), **summary})
     faulty = det.per_history[~det.per_history["healthy"].astype(bool)]
     hid = int(faulty["history_id"].iloc[0]) if len(faulty) else None
+    figs.mkdir(parents=True, exist_ok=True)
     det.plot(str(figs / f"detection_{feat}.png"), history_id=hid)
-    return det
+    return det, summary
+
+
+def _measurement_model(feat: str, fs_feat: Any) -> Any:
+    """The feature's measurement model, fitted on the feature-selection database only."""
+    from pcm_phm.prognosis import MeasurementModel
+
+    groups = fs_feat["sim_id"] if "sim_id" in fs_feat.columns else None
+    return MeasurementModel.fit(
+        fs_feat["degradation"], fs_feat[feat], feat, groups=groups, covariates=fs_feat
+    )
 
 
 def _prognose_feature(
     feat: str,
     det: Any,
-    fs_feat: Any,
+    mm: Any,
     te_feat: Any,
     cfg: dict[str, Any],
     hazard: tuple[float, float],
@@ -148,21 +215,16 @@ def _prognose_feature(
     out: Path,
     figs: Path,
 ) -> Any:
+    """Prognosis on one fleet: ``prognosis_<feat>/`` and its figures; the PrognosisResult."""
     from pcm_phm.evaluation import prognose_database
     from pcm_phm.evaluation.database import detection_times
     from pcm_phm.evaluation.figures import prognosis_figures, save_figures
-    from pcm_phm.prognosis import MeasurementModel
 
-    detections = detection_times(det.per_history)
-    groups = fs_feat["sim_id"] if "sim_id" in fs_feat.columns else None
-    mm = MeasurementModel.fit(
-        fs_feat["degradation"], fs_feat[feat], feat, groups=groups, covariates=fs_feat
-    )
     res = prognose_database(
         te_feat,
         feat,
         mm,
-        detections,
+        detection_times(det.per_history),
         hazard_degradation=hazard,
         phi_crit=phi_crit,
         n_particles=int(cfg["prognosis"]["particles"]),
@@ -178,6 +240,12 @@ def _prognose_feature(
     }
     save_figures(prognosis_figures(res, hazard, feat), names, figs)
     return res
+
+
+def _feature_summary(res: Any, det_summary: dict[str, Any]) -> dict[str, Any]:
+    """One feature's figures on one fleet: prognosis metrics and detection, each with ``_ci``."""
+    m = {k: v for k, v in res.metrics.items() if k not in ("settings", "histories")}
+    return {**m, **det_summary}
 
 
 def run_study(
@@ -217,44 +285,42 @@ def run_study(
 
         return deco
 
-    fs_cfg, te_cfg = cfg["feature_selection"], cfg["testing"]
+    fs_cfg, te_cfg, ev_cfg = cfg["feature_selection"], cfg["testing"], cfg["evaluation"]
     fs_plan = feature_selection_plan(
         fs_cfg["levels"], fs_cfg["per_level"], seed, config={"feature_selection": fs_cfg}
     )
     te_plan = testing_plan(
         te_cfg["histories"], te_cfg["healthy_histories"], seed + 1, config={"testing": te_cfg}
     )
+    ev_seed = evaluation_seed(cfg)
+    ev_design = {**te_cfg, "healthy_max_fh": ev_cfg["healthy_max_fh"]}
+    ev_plan = testing_plan(  # planned now (config checked), built once the settings are frozen
+        ev_cfg["histories"], ev_cfg["healthy_histories"], ev_seed, config={"testing": ev_design}
+    )
     out = Path(out_dir)  # created only once the plans are valid
     out.mkdir(parents=True, exist_ok=True)
     figs = out / "figures"
     figs.mkdir(exist_ok=True)
+    dev_out, dev_figs = out / "development", figs / "development"
 
-    @stage("feature_selection_database")
-    def _fs() -> Any:
+    def build(plan: Any, folder: str) -> Any:
         return build_database(
-            fs_plan,
-            out / "fs-db",
+            plan,
+            out / folder,
             workers=workers,
             scheduler=scheduler,
             quiet=quiet,
             overwrite=overwrite,
         )
 
-    @stage("testing_database")
-    def _te() -> Any:
-        return build_database(
-            te_plan,
-            out / "test-db",
-            workers=workers,
-            scheduler=scheduler,
-            quiet=quiet,
-            overwrite=overwrite,
-        )
+    stage("feature_selection_database")(partial(build, fs_plan, "fs-db"))
+    stage("testing_database")(partial(build, te_plan, "test-db"))
 
     fs_df = load_records(out / "fs-db")
     te_df = load_records(out / "test-db")
     manifest = te_plan.extra_manifest
     hazard = (float(manifest["hazard_degradation"][0]), float(manifest["hazard_degradation"][1]))
+    phi_crit = float(manifest["phi_crit"])
 
     @stage("features_and_ranking")
     def _feat() -> tuple[Any, pd.DataFrame, pd.DataFrame, pd.DataFrame]:
@@ -267,33 +333,41 @@ def run_study(
         plot_ranking(ranking, figs / "ranking.png")
         return fm, fsf, tef, ranking
 
-    _fm, fs_feat, te_feat, _ranking = _feat
-    features_summary: dict[str, Any] = {}
-    for feat in cfg["study"]["features"]:
-        det = stage(f"detection_{feat}")(
-            partial(_detect_feature, feat, fs_feat, te_feat, cfg, out, figs)
-        )
-        res = stage(f"prognosis_{feat}")(
-            partial(
-                _prognose_feature,
-                feat,
-                det,
-                fs_feat,
-                te_feat,
-                cfg,
-                hazard,
-                float(manifest["phi_crit"]),
-                out,
-                figs,
+    fm, fs_feat, te_feat, _ranking = _feat
+    features = list(cfg["study"]["features"])
+    models = {feat: _measurement_model(feat, fs_feat) for feat in features}
+
+    def fleet(name: str, records: pd.DataFrame, folder: Path, fig_dir: Path) -> dict[str, Any]:
+        """The frozen chain (feature model, detector, measurement models, prognosis) on a fleet."""
+        summary: dict[str, Any] = {}
+        for feat in features:
+            det, det_summary = stage(f"{name}_detection_{feat}")(
+                partial(_detect_feature, feat, fs_feat, records, cfg, folder, fig_dir)
             )
-        )
-        m = {k: v for k, v in res.metrics.items() if not isinstance(v, dict | list)}
-        features_summary[feat] = {
-            **m,
-            "detection_degradation_median": det.detection_degradation_median,
-            "false_alarm_rate": det.false_alarm_rate,
-            "detection_rate": getattr(det, "detection_rate", None),
-        }
+            res = stage(f"{name}_prognosis_{feat}")(
+                partial(
+                    _prognose_feature,
+                    feat,
+                    det,
+                    models[feat],
+                    records,
+                    cfg,
+                    hazard,
+                    phi_crit,
+                    folder,
+                    fig_dir,
+                )
+            )
+            summary[feat] = _feature_summary(res, det_summary)
+        return summary
+
+    dev_summary = fleet("development", te_feat, dev_out, dev_figs)
+
+    # Every setting is frozen from here on: the evaluation fleet is built and read once.
+    stage("evaluation_database")(partial(build, ev_plan, "eval-db"))
+    ev_df = load_records(out / "eval-db")
+    ev_feat = with_features(ev_df, fm)
+    features_summary = fleet("evaluation", ev_feat, out, figs)
 
     @stage("filter_curve")
     def _fc() -> None:
@@ -323,9 +397,24 @@ def run_study(
     else:
         log("[study] PHME20 data not found: real-data validation skipped")
 
+    def fleet_info(folder: str, plan: Any, records: pd.DataFrame) -> dict[str, Any]:
+        return {
+            "database": folder,
+            "seed": int(plan.master_seed),
+            "histories": int(plan.config["histories"]),
+            "healthy_histories": int(plan.config["healthy_histories"]),
+            "healthy_max_fh": plan.config.get("healthy_max_fh"),
+            "records": len(records),
+        }
+
     summary = json_safe(
         {
             "features": features_summary,
+            "development": {"features": dev_summary},
+            "fleets": {
+                "evaluation": fleet_info("eval-db", ev_plan, ev_df),
+                "development": fleet_info("test-db", te_plan, te_df),
+            },
             "timings_s": timings,
             "config": cfg,
             "versions": _versions(),
@@ -334,6 +423,7 @@ def run_study(
                 "hazard_phi": manifest["hazard_phi"],
                 "fs_records": len(fs_df),
                 "testing_records": len(te_df),
+                "evaluation_records": len(ev_df),
             },
             **({"phme20": phme20} if phme20 is not None else {}),
             "quick": cfg.get("quick", False),

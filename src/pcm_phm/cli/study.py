@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import Any
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -24,6 +25,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=run)
 
 
+def _fig(m: dict[str, Any], key: str) -> str:
+    """``0.863 [0.841, 0.884]``: a figure of the summary with its interval when it has one."""
+    v, ci = m.get(key), m.get(f"{key}_ci")
+    if not isinstance(v, int | float):
+        return "n/a"
+    return f"{v:.3f}" + (f" [{ci[0]:.3f}, {ci[1]:.3f}]" if isinstance(ci, list) else "")
+
+
 def run(args: argparse.Namespace) -> int:
     from pcm_phm.errors import InputError
     from pcm_phm.study import load_config, run_study
@@ -41,14 +50,13 @@ def run(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         log=lambda s: print(s, file=sys.stderr),
     )
-    for feat, m in summary["features"].items():
-        ra = m.get("ra_mean")
-        det = m.get("detection_degradation_median")
-        fa = m.get("false_alarm_rate")
-        print(
-            f"{feat}: RA mean {ra if ra is None else f'{ra:.3f}'}, detection at "
-            f"{det if det is None else f'{det:.3f}'} of critical, false alarms "
-            f"{fa if fa is None else f'{fa:.3f}'}"
-        )
+    dev = summary.get("development", {}).get("features", {})
+    for fleet, features in (("evaluation", summary["features"]), ("development", dev)):
+        for feat, m in features.items():
+            print(
+                f"{fleet} {feat}: RA mean {_fig(m, 'ra_mean')}, detection at "
+                f"{_fig(m, 'detection_degradation_median')} of critical, false alarms "
+                f"{_fig(m, 'false_alarm_rate')} (upper 95 % {_fig(m, 'false_alarm_rate_upper95')})"
+            )
     print(f"study done in {time.perf_counter() - t0:.0f} s: {args.out}/report.html")
     return 0
