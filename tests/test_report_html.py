@@ -17,8 +17,10 @@ from pcm_phm.report.html import (
     GOALS,
     Goal,
     flatten_config,
+    format_interval,
     format_seconds,
     format_value,
+    format_with_interval,
     goal_summary,
     load_study,
     metric_spec,
@@ -229,9 +231,14 @@ def test_goal_marks_follow_the_bounds() -> None:
     assert GOALS["F_AS"]["ra_mean"].check(0.80) is True
     det = co["detection_degradation_median"]
     assert det.check(0.2999) is True and det.check(0.30) is False  # strictly below 30 %
-    assert (
-        co["false_alarm_rate"].check(0.01) is True and co["false_alarm_rate"].check(0.0101) is False
-    )
+    far = co["false_alarm_rate_upper95"]  # issue 9: the one-sided 95 % upper bound ≤ 5 %
+    assert far.check(0.0495) is True and far.check(0.0501) is False
+    # F_co's RA also needs the lower end of its interval at 80 % (when the interval is known)
+    ra = co["ra_mean"]
+    assert ra.check(0.86, [0.80, 0.9]) is True and ra.check(0.86, [0.799, 0.9]) is False
+    assert ra.check(0.84, [0.81, 0.9]) is False and ra.check(0.86, None) is True
+    assert GOALS["F_AS"]["ra_mean"].check(0.81, [0.7, 0.9]) is True  # no interval goal
+    assert ra.text == "≥ 85 %, lower end ≥ 80 %"
     cov = co["coverage_90"]
     assert [cov.check(v) for v in (0.849, 0.85, 0.9, 0.95, 0.951)] == [
         False,
@@ -249,20 +256,23 @@ def test_goal_summary_counts_by_hand() -> None:
         "F_co": {
             "ra_mean": 0.9,
             "detection_degradation_median": 0.35,
-            "false_alarm_rate": 0.0,
+            "false_alarm_rate_upper95": 0.049,
             "alpha_lambda_pass_rate": None,
             "coverage_90": 0.9,
         },
         "F_AS": {
             "ra_mean": 0.79,
             "detection_degradation_median": 0.1,
-            "false_alarm_rate": 0.02,
+            "false_alarm_rate_upper95": 0.06,
             "alpha_lambda_pass_rate": 0.95,
             "coverage_90": 0.96,
         },
     }
     # F_co: ra ✔, det ✘, far ✔, α-λ n/a, cov ✔; F_AS: ra ✘, det ✔, far ✘, α-λ ✔, cov ✘
     assert goal_summary(features) == {"met": 5, "missed": 4, "unavailable": 1, "total": 10}
+    # an RA interval whose lower end misses 80 % turns F_co's RA into a miss
+    features["F_co"]["ra_mean_ci"] = [0.78, 0.95]
+    assert goal_summary(features) == {"met": 4, "missed": 5, "unavailable": 1, "total": 10}
 
 
 def test_number_formatting_with_units() -> None:
@@ -329,3 +339,42 @@ def test_own_figures_are_pngs_sized_like_figures(tmp_path: Path) -> None:
         assert size is not None and size[0] > 300 and size[1] > 150
     (tmp_path / "figures" / "broken.png").write_bytes(b"not a png")
     assert png_size(tmp_path / "figures" / "broken.png") is None
+
+
+def test_intervals_are_shown_as_value_lo_hi() -> None:
+    assert format_interval([0.8412, 0.881], "percent") == "[84.1, 88.1]"
+    assert format_interval([0.17, 0.215], "percent_critical") == "[17.0, 21.5]"
+    assert format_interval([1010.2, 1150.0], "fh") == "[1 010, 1 150]"
+    assert format_interval(None, "percent") == "" and format_interval([0.1], "percent") == ""
+    assert format_interval([None, 0.2], "percent") == ""
+    assert format_with_interval(0.863, [0.8412, 0.881], "percent") == "86.3 % [84.1, 88.1]"
+    assert format_with_interval(None, [0.8, 0.9], "percent") == "—"
+
+
+def test_report_shows_both_fleets_with_intervals(sample_study: Path) -> None:
+    metrics = json.loads((sample_study / "metrics.json").read_text())
+    text = " ".join(" ".join(_parse(sample_study / "report.html").text).split())
+    assert "Two fleets." in text and "evaluation fleet" in text
+    assert f"seed {metrics['fleets']['evaluation']['seed']}, eval-db/" in text
+    assert f"seed {metrics['fleets']['development']['seed']}, test-db/" in text
+    for fleet in (metrics["features"], metrics["development"]["features"]):
+        for feature in FEATURES:
+            ra, (lo, hi) = fleet[feature]["ra_mean"], fleet[feature]["ra_mean_ci"]
+            assert f"{100 * ra:.1f} %" in text
+            assert f"[{100 * lo:.1f}, {100 * hi:.1f}]" in text
+    context = load_study(sample_study)
+    row = next(r for r in context["results"] if r["key"] == "ra_mean")
+    cell = row["features"][0]
+    assert cell["run"].text == f"{100 * metrics['features']['F_co']['ra_mean']:.1f} %"
+    dev = metrics["development"]["features"]["F_co"]
+    assert cell["development"].text == f"{100 * dev['ra_mean']:.1f} %"
+    assert not any(r["key"].endswith("_ci") for r in context["extra_metrics"])
+
+
+def test_malformed_development_metrics_name_the_field(tmp_path: Path) -> None:
+    metrics = sample_metrics(0)
+    metrics["development"]["features"]["F_co"]["coverage_90"] = 90.0
+    _write_metrics(tmp_path, metrics)
+    with pytest.raises(InputError) as info:
+        render_report(tmp_path)
+    assert info.value.field == "metrics.json:development.features.F_co.coverage_90"

@@ -50,13 +50,27 @@ def _number(value: Any) -> float:
     return float(value)
 
 
+def _yerr(features: Mapping[str, Mapping[str, Any]], key: str) -> list[list[float]]:
+    """Error bars [%] from each feature's ``<key>_ci`` (0 where there is no interval)."""
+    lo_err, hi_err = [], []
+    for f in FEATURES:
+        value, ci = _number(features[f].get(key)), features[f].get(f"{key}_ci")
+        lo, hi = value, value
+        if isinstance(ci, list) and len(ci) == 2 and math.isfinite(value):
+            lo, hi = _number(ci[0]), _number(ci[1])
+        lo_err.append(100.0 * max(value - lo, 0.0) if math.isfinite(lo) else 0.0)
+        hi_err.append(100.0 * max(hi - value, 0.0) if math.isfinite(hi) else 0.0)
+    return [lo_err, hi_err]
+
+
 def plot_results_vs_paper(
     features: Mapping[str, Mapping[str, Any]], path: str | os.PathLike[str]
 ) -> Path:
     """Bar chart: this run's mean RA [%] and median detection degradation [% of critical].
 
-    Bars for this run and for the paper per feature; the goals are red lines (RA: the issue's
-    lower bound; detection: the 30 % goal, the paper's 40 % bound drawn as the grey bar).
+    Bars for this run (the evaluation fleet of a study, with its 95 % interval as error bars)
+    and for the paper per feature; the goals are red lines (RA: the issue's lower bound;
+    detection: the 30 % goal, the paper's 40 % bound drawn as the grey bar).
     """
     fig = Figure(figsize=(9.0, 3.6))
     ax_ra, ax_det = fig.subplots(1, 2)
@@ -64,7 +78,15 @@ def plot_results_vs_paper(
     width = 0.38
     run_ra = [100.0 * _number(features[f].get("ra_mean")) for f in FEATURES]
     paper_ra = [100.0 * float(PAPER_REFERENCE[f]["ra_mean"].value or math.nan) for f in FEATURES]
-    ax_ra.bar([i - width / 2 for i in x], run_ra, width, label="this run", color=_COLOURS["run"])
+    ax_ra.bar(
+        [i - width / 2 for i in x],
+        run_ra,
+        width,
+        yerr=_yerr(features, "ra_mean"),
+        capsize=4,
+        label="this run",
+        color=_COLOURS["run"],
+    )
     ax_ra.bar([i + width / 2 for i in x], paper_ra, width, label="paper", color=_COLOURS["paper"])
     for i, feature in enumerate(FEATURES):
         lower = GOALS[feature]["ra_mean"].lower
@@ -82,7 +104,15 @@ def plot_results_vs_paper(
         100.0 * float(PAPER_REFERENCE[f]["detection_degradation_median"].upper or math.nan)
         for f in FEATURES
     ]
-    ax_det.bar([i - width / 2 for i in x], run_det, width, label="this run", color=_COLOURS["run"])
+    ax_det.bar(
+        [i - width / 2 for i in x],
+        run_det,
+        width,
+        yerr=_yerr(features, "detection_degradation_median"),
+        capsize=4,
+        label="this run",
+        color=_COLOURS["run"],
+    )
     ax_det.bar(
         [i + width / 2 for i in x],
         paper_det,

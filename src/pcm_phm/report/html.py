@@ -3,11 +3,15 @@
 :func:`render_report` reads a study folder only (layout in ``docs/architecture.md``, "Study
 folder") and writes ``DIR/report.html`` atomically:
 
-* ``metrics.json`` (required): ``features`` → ``F_co`` / ``F_AS`` with at least ``ra_mean``,
-  ``detection_degradation_median``, ``false_alarm_rate``, ``alpha_lambda_pass_rate`` and
-  ``coverage_90`` (all dimensionless fractions, e.g. ``0.782`` for 78.2 %; ``null`` when not
-  available) plus any further keys; ``timings_s`` → stage → [s]; ``config``; ``versions``
-  (package → version); optional ``phme20`` (see :func:`phme20_tables`).
+* ``metrics.json`` (required): ``features`` → ``F_co`` / ``F_AS`` (the evaluation fleet, the
+  headline) with at least ``ra_mean``, ``detection_degradation_median``, ``false_alarm_rate``,
+  ``alpha_lambda_pass_rate`` and ``coverage_90`` (all dimensionless fractions, e.g. ``0.782`` for
+  78.2 %; ``null`` when not available) plus any further keys; a key ``<metric>_ci`` holds the
+  metric's 95 % interval ``[lo, hi]`` and is shown as ``value [lo, hi]``; optional
+  ``development`` → ``features`` (the development fleet, same keys) and ``fleets`` →
+  ``evaluation`` / ``development`` (``seed``, ``histories``, ``healthy_histories``, ``database``);
+  ``timings_s`` → stage → [s]; ``config``; ``versions`` (package → version); optional
+  ``phme20`` (see :func:`phme20_tables`).
 * ``ranking.json`` (optional): a list of objects with ``feature``, ``monotonicity``,
   ``trendability``, ``prognosability``, ``fisher``, ``snr``, ``spearman_occlusion``,
   ``robustness`` and ``score`` (extra keys are shown too).
@@ -17,7 +21,8 @@ folder") and writes ``DIR/report.html`` atomically:
 Metric definitions follow Saxena et al., "Metrics for offline evaluation of prognostic
 performance", IJPHM 1 (2010): relative accuracy RA = 1 - |r* - r̂|/r*, α-λ accuracy and interval
 coverage. The reference values are the seed paper's (RA 78.2 % with F_co, 75.1 % with F_AS,
-detection below 40 % of the critical degradation); the goals are issue 6's.
+detection below 40 % of the critical degradation); the goals are issues 6 and 9's, checked on the
+evaluation fleet.
 """
 
 from __future__ import annotations
@@ -48,6 +53,21 @@ REQUIRED_FEATURE_KEYS: Final[tuple[str, ...]] = (
     "coverage_90",
 )
 """Keys every ``metrics.json`` → ``features.<name>`` object must hold (value may be null)."""
+
+RESULT_KEYS: Final[tuple[str, ...]] = (
+    "ra_mean",
+    "detection_degradation_median",
+    "detection_rate",
+    "false_alarm_rate",
+    "false_alarm_rate_upper95",
+    "alpha_lambda_pass_rate",
+    "coverage_90",
+    "coverage_90_all",
+)
+"""Rows of the results table (fleet figures beside the paper and the goals), in order."""
+
+CI_SUFFIX: Final[str] = "_ci"
+"""``<metric>_ci`` holds the 95 % interval ``[lo, hi]`` of ``<metric>``."""
 
 REPORT_FIGURES: Final[Mapping[str, str]] = MappingProxyType(
     {
@@ -101,18 +121,25 @@ _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 class Goal:
     """An acceptance bound on a dimensionless metric [-]: ``lower ≤ value ≤ upper``.
 
-    ``strict_upper`` makes the upper bound exclusive (``value < upper``).
+    ``strict_upper`` makes the upper bound exclusive (``value < upper``); ``ci_lower`` also
+    asks the lower end of the metric's 95 % interval to reach it (checked when the interval is
+    known).
     """
 
     lower: float | None = None
     upper: float | None = None
     strict_upper: bool = False
+    ci_lower: float | None = None
 
-    def check(self, value: float | None) -> bool | None:
-        """True when ``value`` meets the goal, False when not, None when it is unavailable."""
+    def check(self, value: float | None, ci: Any = None) -> bool | None:
+        """True when ``value`` (and ``ci``'s lower end) meet the goal, False when not, None when
+        ``value`` is unavailable."""
         if value is None or not math.isfinite(value):
             return None
         if self.lower is not None and value < self.lower:
+            return False
+        lo = _interval(ci)
+        if self.ci_lower is not None and lo is not None and lo[0] < self.ci_lower:
             return False
         if self.upper is not None:
             return value < self.upper if self.strict_upper else value <= self.upper
@@ -121,10 +148,11 @@ class Goal:
     @property
     def text(self) -> str:
         """The goal in words, percentages, e.g. ``"≥ 85 %"`` or ``"85–95 %"``."""
+        ci = f", lower end ≥ {_pct_bound(self.ci_lower)} %" if self.ci_lower is not None else ""
         if self.lower is not None and self.upper is not None:
             return f"{_pct_bound(self.lower)}–{_pct_bound(self.upper)} %"
         if self.lower is not None:
-            return f"≥ {_pct_bound(self.lower)} %"
+            return f"≥ {_pct_bound(self.lower)} %{ci}"
         if self.upper is not None:
             return f"{'<' if self.strict_upper else '≤'} {_pct_bound(self.upper)} %"
         return "—"
@@ -134,13 +162,21 @@ def _pct_bound(fraction: float) -> str:
     return f"{100.0 * fraction:g}"
 
 
+def _interval(ci: Any) -> tuple[float, float] | None:
+    """``[lo, hi]`` of two finite numbers as a tuple, else None."""
+    if not isinstance(ci, list | tuple) or len(ci) != 2:
+        return None
+    lo, hi = _as_number(ci[0]), _as_number(ci[1])
+    return None if lo is None or hi is None else (lo, hi)
+
+
 GOALS: Final[Mapping[str, Mapping[str, Goal]]] = MappingProxyType(
     {
         "F_co": MappingProxyType(
             {
-                "ra_mean": Goal(lower=0.85),
+                "ra_mean": Goal(lower=0.85, ci_lower=0.80),
                 "detection_degradation_median": Goal(upper=0.30, strict_upper=True),
-                "false_alarm_rate": Goal(upper=0.01),
+                "false_alarm_rate_upper95": Goal(upper=0.05),
                 "alpha_lambda_pass_rate": Goal(lower=0.90),
                 "coverage_90": Goal(lower=0.85, upper=0.95),
             }
@@ -149,14 +185,16 @@ GOALS: Final[Mapping[str, Mapping[str, Goal]]] = MappingProxyType(
             {
                 "ra_mean": Goal(lower=0.80),
                 "detection_degradation_median": Goal(upper=0.30, strict_upper=True),
-                "false_alarm_rate": Goal(upper=0.01),
+                "false_alarm_rate_upper95": Goal(upper=0.05),
                 "alpha_lambda_pass_rate": Goal(lower=0.90),
                 "coverage_90": Goal(lower=0.85, upper=0.95),
             }
         ),
     }
 )
-"""Issue 6's goals per feature and metric (fractions [-])."""
+"""Issue 9's goals on the evaluation fleet per feature and metric (fractions [-]): issue 6's, with
+the F_co RA interval's lower end ≥ 80 % and the false-alarm rate's one-sided 95 % upper bound
+≤ 5 % (issue 6's ≤ 1 % needs ≥ 299 alarm-free healthy units to be shown at all)."""
 
 
 @dataclass(frozen=True)
@@ -223,13 +261,36 @@ METRIC_SPECS: Final[Mapping[str, MetricSpec]] = MappingProxyType(
         "false_alarm_rate": MetricSpec(
             "False-alarm rate (healthy histories)", "percent", higher_is_better=False
         ),
-        "alpha_lambda_pass_rate": MetricSpec("α-λ accuracy pass rate", "percent"),
-        "coverage_90": MetricSpec("Coverage of the 90 % RUL interval", "percent"),
+        "false_alarm_rate_upper95": MetricSpec(
+            "False-alarm rate, one-sided 95 % upper bound", "percent", higher_is_better=False
+        ),
+        "alpha_lambda_pass_rate": MetricSpec(
+            "α-λ accuracy pass rate (undetected histories fail)", "percent"
+        ),
+        "alpha_lambda_pass_rate_prognosed": MetricSpec(
+            "α-λ pass rate among prognosed histories", "percent"
+        ),
+        "coverage_90": MetricSpec(
+            "Coverage of the 90 % RUL interval (issued predictions)", "percent"
+        ),
+        "coverage_90_all": MetricSpec(
+            "Coverage of the 90 % interval per history (undetected = 0)", "percent"
+        ),
+        "coverage_50": MetricSpec(
+            "Coverage of the 50 % RUL interval (issued predictions)", "percent"
+        ),
+        "coverage_50_all": MetricSpec(
+            "Coverage of the 50 % interval per history (undetected = 0)", "percent"
+        ),
+        "ph_mean_fh": MetricSpec("Mean prognostic horizon", "fh"),
+        "undetected_histories": MetricSpec("Failing histories not detected before EoL", "plain"),
         "cra": MetricSpec("Cumulative relative accuracy CRA", "percent"),
         "ra_lambda_0.25": MetricSpec("RA at λ = 0.25", "percent"),
         "ra_lambda_0.5": MetricSpec("RA at λ = 0.5", "percent"),
         "ra_lambda_0.75": MetricSpec("RA at λ = 0.75", "percent"),
-        "detection_rate": MetricSpec("Share of faulty histories detected", "percent"),
+        "detection_rate": MetricSpec(
+            "Share of failing histories detected before end of life", "percent"
+        ),
         "prognostic_horizon_fh": MetricSpec("Prognostic horizon", "fh"),
         "mae_s": MetricSpec("Mean absolute RUL error", "s", higher_is_better=False),
         "mae_fh": MetricSpec("Mean absolute RUL error", "fh", higher_is_better=False),
@@ -359,6 +420,35 @@ def format_value(value: Any, kind: str) -> str:
     return _significant(number)
 
 
+def format_interval(ci: Any, kind: str) -> str:
+    """A 95 % interval ``[lo, hi]`` in the unit of its metric's value (unit left out), or ``""``.
+
+    >>> format_interval([0.8412, 0.881], "percent"), format_interval(None, "percent")
+    ('[84.1, 88.1]', '')
+    """
+    bounds = _interval(ci)
+    if bounds is None:
+        return ""
+    if kind in _FRACTION_KINDS:
+        ends = [f"{100.0 * b:.1f}" for b in bounds]
+    elif kind == "fh":
+        ends = [format_value(b, kind).removesuffix(" FH") for b in bounds]
+    else:
+        ends = [format_value(b, kind) for b in bounds]
+    return f"[{ends[0]}, {ends[1]}]"
+
+
+def format_with_interval(value: Any, ci: Any, kind: str) -> str:
+    """``value [lo, hi]``: the value with its unit, then its interval.
+
+    >>> format_with_interval(0.863, [0.8412, 0.881], "percent")
+    '86.3 % [84.1, 88.1]'
+    """
+    text = format_value(value, kind)
+    interval = format_interval(ci, kind)
+    return f"{text} {interval}" if interval and text != "—" else text
+
+
 def _as_number(value: Any) -> float | None:
     if isinstance(value, bool) or not isinstance(value, int | float):
         return None
@@ -384,19 +474,19 @@ def _read_json(path: Path, field: str) -> Any:
         ) from exc
 
 
-def _validate_features(metrics: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+def _validate_features(
+    metrics: Mapping[str, Any], where: str = "metrics.json:features"
+) -> dict[str, dict[str, Any]]:
     features = metrics.get("features")
     if not isinstance(features, Mapping):
-        raise InputError(
-            "metrics.json:features", features, "an object with F_co and F_AS summaries"
-        )
+        raise InputError(where, features, "an object with F_co and F_AS summaries")
     out: dict[str, dict[str, Any]] = {}
     for name in FEATURES:
         summary = features.get(name)
         if not isinstance(summary, Mapping):
-            raise InputError(f"metrics.json:features.{name}", summary, "an object of metrics")
+            raise InputError(f"{where}.{name}", summary, "an object of metrics")
         for key in REQUIRED_FEATURE_KEYS:
-            field = f"metrics.json:features.{name}.{key}"
+            field = f"{where}.{name}.{key}"
             if key not in summary:
                 raise InputError(field, "<missing>", "a number (fraction) or null")
             value = summary[key]
@@ -410,14 +500,10 @@ def _validate_features(metrics: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
             if known is None or known.kind != "percent" or key.startswith(("ra", "cra")):
                 continue
             if not 0.0 <= number <= 1.0:  # rates and coverages are fractions, not percentages
-                raise InputError(
-                    f"metrics.json:features.{name}.{key}", value, "a fraction in [0, 1]"
-                )
+                raise InputError(f"{where}.{name}.{key}", value, "a fraction in [0, 1]")
         ra = _as_number(summary.get("ra_mean"))
         if ra is not None and ra > 1.0:
-            raise InputError(
-                f"metrics.json:features.{name}.ra_mean", ra, "a fraction ≤ 1 (RA = 1 - |Δr|/r*)"
-            )
+            raise InputError(f"{where}.{name}.ra_mean", ra, "a fraction ≤ 1 (RA = 1 - |Δr|/r*)")
         out[name] = dict(summary)
     return out
 
@@ -526,48 +612,71 @@ class Cell:
     text: str
     ok: bool | None = None
     title: str = ""
+    ci: str = ""
 
 
-def results_rows(features: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """The comparison table: per required metric, this run, the paper and the goal, per feature."""
+def _fleet_cell(summary: Mapping[str, Any] | None, key: str, goal: Goal | None = None) -> Cell:
+    """One fleet's value of ``key`` with its interval (and the goal mark when ``goal``)."""
+    if summary is None:
+        return Cell("—")
+    value = summary.get(key)
+    ci = summary.get(key + CI_SUFFIX)
+    if isinstance(value, Mapping | list):
+        return Cell(_compact_json(value))
+    spec = metric_spec(key, value)
+    number = _as_number(value)
+    ok = goal.check(number, ci) if goal is not None else None
+    text = format_value(value, spec.kind)
+    return Cell(text, ok, ci=format_interval(ci, spec.kind) if text != "—" else "")
+
+
+def results_rows(
+    features: Mapping[str, Mapping[str, Any]],
+    development: Mapping[str, Mapping[str, Any]] | None = None,
+) -> list[dict[str, Any]]:
+    """The comparison table: per metric of :data:`RESULT_KEYS` and feature, the evaluation fleet
+    (the headline, marked against the goal), the development fleet, the paper and the goal."""
     rows: list[dict[str, Any]] = []
-    for key in REQUIRED_FEATURE_KEYS:
+    for key in RESULT_KEYS:
         spec = metric_spec(key)
         per_feature = []
         for name in FEATURES:
             value = _as_number(features[name].get(key))
-            goal = GOALS[name][key]
+            goal = GOALS[name].get(key)
             paper = PAPER_REFERENCE[name].get(key)
             better = paper.compare(value, spec.higher_is_better) if paper else None
             per_feature.append(
                 {
-                    "run": Cell(format_value(value, spec.kind), goal.check(value)),
+                    "run": _fleet_cell(features[name], key, goal),
+                    "development": _fleet_cell((development or {}).get(name), key),
                     "paper": Cell(paper.text if paper else "—", better),
-                    "goal": goal.text,
+                    "goal": goal.text if goal else "—",
                 }
             )
-        rows.append({"label": spec.label, "features": per_feature})
+        rows.append({"label": spec.label, "key": key, "features": per_feature})
     return rows
 
 
-def extra_metric_rows(features: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Further per-feature keys of ``metrics.json`` (beyond the required ones), formatted."""
+def extra_metric_rows(
+    features: Mapping[str, Mapping[str, Any]],
+    development: Mapping[str, Mapping[str, Any]] | None = None,
+) -> list[dict[str, Any]]:
+    """Further per-feature keys of ``metrics.json`` (beyond :data:`RESULT_KEYS`), formatted with
+    their intervals: per feature, the evaluation fleet then the development fleet."""
     keys: list[str] = []
-    for name in FEATURES:
-        for key in features[name]:
-            if key not in REQUIRED_FEATURE_KEYS and key not in keys:
-                keys.append(key)
+    for fleet in (features, development or {}):
+        for name in FEATURES:
+            for key in fleet.get(name, {}):
+                if key not in RESULT_KEYS and not key.endswith(CI_SUFFIX) and key not in keys:
+                    keys.append(key)
     rows = []
     for key in keys:
-        values = [features[name].get(key) for name in FEATURES]
-        if any(isinstance(v, Mapping | list) for v in values):
-            cells = [Cell(_compact_json(v)) for v in values]
-            rows.append({"label": key.replace("_", " "), "key": key, "cells": cells})
-            continue
-        sample = next((v for v in values if v is not None), None)
-        spec = metric_spec(key, sample)
-        cells = [Cell(format_value(v, spec.kind)) for v in values]
-        rows.append({"label": spec.label, "key": key, "cells": cells})
+        cells = []
+        for name in FEATURES:
+            cells.append(_fleet_cell(features[name], key))
+            cells.append(_fleet_cell((development or {}).get(name), key))
+        sample = next((features[n].get(key) for n in FEATURES if features[n].get(key)), None)
+        rows.append({"label": metric_spec(key, sample).label, "key": key, "cells": cells})
     return rows
 
 
@@ -576,19 +685,22 @@ def goal_summary(features: Mapping[str, Mapping[str, Any]]) -> dict[str, int]:
     counts = {"met": 0, "missed": 0, "unavailable": 0, "total": 0}
     for name in FEATURES:
         for key, goal in GOALS[name].items():
-            ok = goal.check(_as_number(features[name].get(key)))
+            summary = features[name]
+            ok = goal.check(_as_number(summary.get(key)), summary.get(key + CI_SUFFIX))
             counts["total"] += 1
             counts["met" if ok else "unavailable" if ok is None else "missed"] += 1
     return counts
 
 
 def headline_cards(features: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """The summary's headline numbers: RA and detection per feature, with goal marks."""
+    """The summary's headline numbers: RA and detection per feature, with their intervals and
+    goal marks."""
     cards = []
     for key in ("ra_mean", "detection_degradation_median"):
         spec = metric_spec(key)
         for name in FEATURES:
             value = _as_number(features[name].get(key))
+            ci = features[name].get(key + CI_SUFFIX)
             goal = GOALS[name][key]
             paper = PAPER_REFERENCE[name][key]
             cards.append(
@@ -596,11 +708,38 @@ def headline_cards(features: Mapping[str, Mapping[str, Any]]) -> list[dict[str, 
                     "title": f"{'RA' if key == 'ra_mean' else 'Detection at'} · {name}",
                     "value": format_value(value, "percent"),
                     "unit": "of critical" if spec.kind == "percent_critical" else "",
-                    "ok": goal.check(value),
+                    "ci": format_interval(ci, "percent"),
+                    "ok": goal.check(value, ci),
                     "note": f"goal {goal.text} · paper {paper.text}",
                 }
             )
     return cards
+
+
+def fleet_notes(metrics: Mapping[str, Any]) -> list[dict[str, str]]:
+    """One line per fleet of ``metrics.json`` → ``fleets`` (evaluation first): what it holds."""
+    fleets = metrics.get("fleets")
+    if not isinstance(fleets, Mapping):
+        return []
+    notes = []
+    for name, role in (
+        ("evaluation", "headline figures: built after every setting was frozen, read once"),
+        ("development", "settings chosen on it (detector, priors, tuner bounds, thresholds)"),
+    ):
+        info = fleets.get(name)
+        if not isinstance(info, Mapping):
+            continue
+        healthy = f"{info.get('healthy_histories', '?')} healthy"
+        if info.get("healthy_max_fh") is not None:
+            healthy += f" ({format_value(info['healthy_max_fh'], 'fh')} each)"
+        notes.append(
+            {
+                "name": name,
+                "text": f"{info.get('histories', '?')} run-to-failure and {healthy} histories, "
+                f"seed {info.get('seed', '?')}, {info.get('database', '?')}/ — {role}",
+            }
+        )
+    return notes
 
 
 def ranking_rows(ranking: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[dict[str, Any]]]:
@@ -792,6 +931,12 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(metrics, Mapping):
         raise InputError("metrics.json", type(metrics).__name__, "a JSON object")
     features = _validate_features(metrics)
+    dev_block = metrics.get("development")
+    development = (
+        _validate_features(dev_block, "metrics.json:development.features")
+        if isinstance(dev_block, Mapping) and "features" in dev_block
+        else None
+    )
 
     ranking_path = root / "ranking.json"
     ranking = (
@@ -825,8 +970,10 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
         "features": FEATURES,
         "cards": headline_cards(features),
         "goals": goal_summary(features),
-        "results": results_rows(features),
-        "extra_metrics": extra_metric_rows(features),
+        "results": results_rows(features, development),
+        "extra_metrics": extra_metric_rows(features, development),
+        "development_present": development is not None,
+        "fleet_notes": fleet_notes(metrics),
         "figures": figures,
         "missing_figures": [f for f in figures.values() if not f.present],
         "ranking_present": ranking is not None,

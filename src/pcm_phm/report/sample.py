@@ -36,34 +36,71 @@ def sample_metrics(seed: int = 0) -> dict[str, Any]:
     def frac(lo: float, hi: float) -> float:
         return round(float(rng.uniform(lo, hi)), 4)
 
-    features = {
-        "F_co": {
-            "ra_mean": frac(0.84, 0.9),
-            "detection_degradation_median": frac(0.2, 0.32),
-            "false_alarm_rate": frac(0.0, 0.012),
-            "alpha_lambda_pass_rate": frac(0.85, 0.95),
-            "coverage_90": frac(0.84, 0.96),
-            "cra": frac(0.7, 0.85),
-            "prognostic_horizon_fh": round(float(rng.uniform(300, 600)), 1),
-            "n_histories": 50,
-        },
-        "F_AS": {
-            "ra_mean": frac(0.76, 0.84),
-            "detection_degradation_median": frac(0.25, 0.38),
-            "false_alarm_rate": frac(0.0, 0.02),
-            "alpha_lambda_pass_rate": frac(0.8, 0.93),
-            "coverage_90": frac(0.82, 0.95),
-            "cra": frac(0.65, 0.8),
-            "prognostic_horizon_fh": round(float(rng.uniform(200, 500)), 1),
-            "n_histories": 50,
-        },
-    }
+    def with_ci(summary: dict[str, Any]) -> dict[str, Any]:
+        out = dict(summary)
+        for key in ("ra_mean", "detection_degradation_median", "alpha_lambda_pass_rate"):
+            half = frac(0.02, 0.05)
+            out[f"{key}_ci"] = [
+                round(max(out[key] - half, 0.0), 4),
+                round(min(out[key] + half, 1.0), 4),
+            ]
+        out["coverage_90_ci"] = [
+            round(out["coverage_90"] - 0.03, 4),
+            round(min(out["coverage_90"] + 0.02, 1.0), 4),
+        ]
+        out["false_alarm_rate_ci"] = [0.0, round(out["false_alarm_rate_upper95"] + 0.01, 4)]
+        return out
+
+    def fleet(
+        ra: tuple[float, float], det: tuple[float, float], horizon_fh: tuple[float, float]
+    ) -> dict[str, Any]:
+        features = {}
+        for name, r, d in zip(("F_co", "F_AS"), ra, det, strict=True):
+            cov = frac(0.84, 0.96)
+            features[name] = with_ci(
+                {
+                    "ra_mean": round(r + frac(-0.03, 0.03), 4),
+                    "detection_degradation_median": round(d + frac(-0.05, 0.05), 4),
+                    "false_alarm_rate": 0.0,
+                    "false_alarm_rate_upper95": 0.0494,
+                    "detection_rate": 1.0,
+                    "alpha_lambda_pass_rate": frac(0.85, 0.95),
+                    "coverage_90": cov,
+                    "coverage_90_all": round(cov - 0.01, 4),
+                    "cra": frac(0.7, 0.85),
+                    "prognostic_horizon_fh": round(float(rng.uniform(*horizon_fh)), 1),
+                    "n_histories": 50,
+                    "n_healthy": 60,
+                    "undetected_histories": [],
+                }
+            )
+        return features
+
+    features = fleet((0.87, 0.80), (0.26, 0.31), (300.0, 600.0))
+    development = fleet((0.87, 0.80), (0.26, 0.31), (200.0, 500.0))
     stages = ("fs_db", "ranking", "test_db", "detection", "prognosis_F_co", "prognosis_F_AS")
     timings = {s: round(float(rng.uniform(2.0, 150.0)), 2) for s in stages}
     timings["report"] = 1.2
     return {
         "synthetic": True,
         "features": features,
+        "development": {"features": development},
+        "fleets": {
+            "evaluation": {
+                "database": "eval-db",
+                "seed": seed + 1000,
+                "histories": 50,
+                "healthy_histories": 60,
+                "healthy_max_fh": None,
+            },
+            "development": {
+                "database": "test-db",
+                "seed": seed + 1,
+                "histories": 50,
+                "healthy_histories": 25,
+                "healthy_max_fh": None,
+            },
+        },
         "timings_s": timings,
         "config": {
             "seed": seed,
