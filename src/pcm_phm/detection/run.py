@@ -43,7 +43,8 @@ with their trade-off:
 :data:`~pcm_phm.detection.detectors.SEED_NINETY_NINETY` holds the options of the seed's rule as
 published (``window = 10``, ``persistence = 1``, ``reference_records = 0``).
 
-Ten healthy histories resolve a false-alarm rate of 10 % only; :func:`resampled_false_alarm_rate`
+Ten healthy histories resolve a false-alarm rate of 10 % only (0 alarms in n units bound it by
+1 - 0.05^(1/n) at 95 %: 59 units for 5 %); :func:`resampled_false_alarm_rate`
 reshuffles each healthy history's snapshots to probe the reference-snapshot and condition-sequence
 luck that the ``<= 1 %`` goal is about.
 """
@@ -171,7 +172,8 @@ def recentre(values: np.ndarray, baseline: Baseline, reference_records: int) -> 
 
 
 AUTO_REFERENCE_RECORDS = 2
-"""Reference length of ``reference_records = "auto"`` when it is used: one snapshot [records]."""
+"""Reference length of ``reference_records = "auto"`` when it is used: one snapshot [records]
+(the testing design's 2 records per snapshot; chosen on development testing DBs)."""
 AUTO_REFERENCE_MAX_RATIO = 0.5
 """Largest :meth:`Baseline.reference_noise_ratio` for which "auto" recentres [-] (set between
 the feature-selection DB's ratios of F_co, 0.38, and F_AS, 1.16; see the module docstring)."""

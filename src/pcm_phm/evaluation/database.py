@@ -188,7 +188,7 @@ def snapshot_noise_fraction(
     times: Any,
     z_by_t: list[Any],
     until_fh: float,
-    bounds: tuple[float, float] = (0.3, 1.5),
+    bounds: tuple[float, float] = (0.3, 1.5),  # set on the development testing DB
 ) -> float:
     """s_e estimated from the history's own measurements up to ``until_fh`` (the detection time).
 
