@@ -84,7 +84,7 @@ def plot_results_vs_paper(
         width,
         yerr=_yerr(features, "ra_mean"),
         capsize=4,
-        label="this run",
+        label="this run (95 % interval)",
         color=_COLOURS["run"],
     )
     ax_ra.bar([i + width / 2 for i in x], paper_ra, width, label="paper", color=_COLOURS["paper"])
@@ -110,7 +110,7 @@ def plot_results_vs_paper(
         width,
         yerr=_yerr(features, "detection_degradation_median"),
         capsize=4,
-        label="this run",
+        label="this run (95 % interval)",
         color=_COLOURS["run"],
     )
     ax_det.bar(
