@@ -316,6 +316,24 @@ def test_flatten_config_and_phme20_tables() -> None:
     assert beaten[0]["rows"][0]["cells"][0].ok is False
 
 
+def test_phme20_tables_show_intervals_and_check_every_baseline() -> None:
+    summary = {
+        "n_runs": 8,
+        "undetected": [],
+        "method": {"ra_lambda_0.5": 0.83, "ra_lambda_0.5_ci": [0.79, 0.86]},
+        "baseline": {"ra_lambda_0.5": -7.6, "ra_lambda_0.5_ci": [-8.5, -6.7]},
+        "similarity": {"ra_lambda_0.5": 0.87, "ra_lambda_0.5_ci": [0.83, 0.91]},
+    }
+    (table,) = phme20_tables({"validation": summary})
+    assert table["columns"] == ["method", "baseline", "similarity"]
+    assert len(table["rows"]) == 1  # the _ci keys are shown in their cells, not as rows
+    cells = table["rows"][0]["cells"]
+    assert cells[0].ci == "[79.0, 86.0]" and cells[2].ci == "[83.0, 91.0]"
+    assert cells[0].ok is False  # above 80 % and the exponential baseline, below the similarity
+    summary["similarity"]["ra_lambda_0.5"] = 0.80
+    assert phme20_tables({"validation": summary})[0]["rows"][0]["cells"][0].ok is True
+
+
 def test_phme20_from_metrics_takes_precedence(tmp_path: Path) -> None:
     write_sample_study(tmp_path, seed=0)
     metrics = json.loads((tmp_path / "metrics.json").read_text())

@@ -235,7 +235,7 @@ PAPER_REFERENCE: Final[Mapping[str, Mapping[str, PaperValue]]] = MappingProxyTyp
 """Seed paper §7–8: average RA 78.2 % (F_co) and 75.1 % (F_AS); detection below 40 % of critical."""
 
 PHME20_RA_GOAL: Final[Goal] = Goal(lower=0.80)
-"""Issue 6: RA(λ = 0.5) ≥ 80 % on the PHME20 validation runs, and above the baseline."""
+"""Issues 6 and 9: RA(λ = 0.5) ≥ 80 % on the PHME20 validation runs, and above every baseline."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -566,8 +566,9 @@ _CAPTIONS: Final[Mapping[str, str]] = MappingProxyType(
         "ra": "Relative accuracy RA = 1 − |r* − r̂|/r* of the RUL predictions versus time, {f}.",
         "alpha_lambda": "α-λ plot, {f}: predicted RUL with its interval against the true RUL "
         "and the ±α cone.",
-        "phme20": "PHME20 real run-to-failure experiments: predictions of the method and of "
-        "the exponential-extrapolation baseline.",
+        "phme20": "PHME20 held-out validation runs: causal predictions of the particle filter "
+        "(median and 90 % band) beside the exponential-extrapolation and Bayesian-similarity "
+        "baselines.",
         "results_vs_paper": "This run against the paper and the goals.",
         "ranking_scores": "Combined ranking score per candidate feature.",
     }
@@ -836,7 +837,15 @@ def flatten_config(config: Any, prefix: str = "") -> list[tuple[str, str]]:
 
 
 def _is_scalar_table(obj: Mapping[str, Any]) -> bool:
-    return bool(obj) and all(not isinstance(v, Mapping | list) for v in obj.values())
+    """Scalars, ``<metric>_ci`` intervals and lists of names (e.g. undetected runs) only."""
+    return bool(obj) and all(
+        not isinstance(v, Mapping) and (not isinstance(v, list) or k.endswith(CI_SUFFIX))
+        for k, v in obj.items()
+    )
+
+
+PHME20_BASELINES: Final[tuple[str, ...]] = ("baseline", "mean_life", "similarity")
+"""Baseline columns of the PHME20 tables the method must beat (:mod:`pcm_phm.records.phme20`)."""
 
 
 def phme20_tables(phme20: Any, title: str = "PHME20") -> list[dict[str, Any]]:
@@ -852,7 +861,8 @@ def phme20_tables(phme20: Any, title: str = "PHME20") -> list[dict[str, Any]]:
     Any level whose values are objects of scalars becomes a table (so ``{"validation": {...},
     "leave_one_condition_out": {...}}`` gives two tables); scalars beside them are notes. The
     ``method`` column's RA at λ = 0.5 is marked against :data:`PHME20_RA_GOAL` and must beat
-    the ``baseline``.
+    every baseline column (:data:`PHME20_BASELINES`); ``<metric>_ci`` intervals are shown beside
+    their values as ``value [lo, hi]``.
     """
     if not isinstance(phme20, Mapping):
         return []
@@ -867,7 +877,7 @@ def phme20_tables(phme20: Any, title: str = "PHME20") -> list[dict[str, Any]]:
         keys: list[str] = []
         for column in columns:
             for key in phme20[column]:
-                if key not in keys:
+                if key not in keys and not key.endswith(CI_SUFFIX):
                     keys.append(key)
         rows = []
         for key in keys:
@@ -878,11 +888,16 @@ def phme20_tables(phme20: Any, title: str = "PHME20") -> list[dict[str, Any]]:
                 ok = None
                 if key == "ra_lambda_0.5" and column == "method":
                     ok = PHME20_RA_GOAL.check(_as_number(value))
-                    base = _as_number(phme20.get("baseline", {}).get(key))
                     number = _as_number(value)
-                    if ok and base is not None and number is not None:
-                        ok = number > base
-                cells.append(Cell(format_value(value, spec.kind), ok))
+                    for other in PHME20_BASELINES:
+                        base = _as_number(phme20.get(other, {}).get(key))
+                        if ok and base is not None and number is not None:
+                            ok = number > base
+                ci = phme20[column].get(key + CI_SUFFIX)
+                text = format_value(value, spec.kind)
+                cells.append(
+                    Cell(text, ok, ci=format_interval(ci, spec.kind) if text != "—" else "")
+                )
             rows.append({"label": spec.label, "cells": cells})
         tables.append(
             {"title": title, "columns": [str(c) for c in columns], "rows": rows, "notes": notes}
