@@ -366,7 +366,8 @@ def fit_hi_prior(
         else:
             res2.append(res**2)
             pred2.append(smooth**2)
-        base.append(b.dp_pa[:n][(b.time[:n] - b.time[0]) <= baseline_fraction * life])
+        t_start = float(b.time[0]) if b.start is None else float(b.start)
+        base.append(b.dp_pa[:n][(b.time[:n] - t_start) <= baseline_fraction * life])
         dts.append(float(np.median(np.diff(b.time))))
     du = float(np.median(dts))
     m = max(c.size for c in curves)
