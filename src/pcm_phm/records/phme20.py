@@ -25,7 +25,8 @@ and its settings were chosen by leave-one-condition-out on the training runs onl
 (``bench/phme20_settings.py`` prints that search), no test asserts on the validation runs, and
 they are read once per validation for the reported figure. Every run is assessed causally by
 the online :class:`~pcm_phm.records.monitor.Monitor` (nothing at time t uses the file after t).
-Each summary figure has a 95 % percentile-bootstrap interval over runs (``<metric>_ci``).
+Each summary figure has a 95 % interval over runs (``<metric>_ci``: bootstrap for means,
+Clopper–Pearson for the α-λ pass rates).
 
 Three baselines, on the same block means and at the same prediction times:
 
@@ -50,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from pcm_phm.errors import InputError
-from pcm_phm.evaluation.intervals import bootstrap_ci
+from pcm_phm.evaluation.intervals import bootstrap_ci, clopper_pearson
 from pcm_phm.evaluation.metrics import alpha_lambda, coverage, relative_accuracy
 from pcm_phm.io import save_figure_atomic
 from pcm_phm.records.assess import AssessConfig, RunAssessment, assess_run, learn_prior
@@ -232,12 +233,14 @@ def score_run(
 
 
 def summarise(runs: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any]:
-    """Means over runs of the method's and the baselines' metrics, each with its 95 % bootstrap
-    interval over runs (``<metric>_ci``, seeded).
+    """Means over runs of the method's and the baselines' metrics, each with its 95 % interval
+    over runs (``<metric>_ci``): seeded percentile bootstrap for means, Clopper–Pearson for the
+    α-λ pass rates.
 
     RA(λ) and the mean RA are over the runs detected before their end of life (their count is
-    ``n_detected``); the α-λ pass rates count an undetected run as a failure (denominator
-    ``n_runs``), and the undetected runs are listed in ``undetected``.
+    ``n_detected``); the α-λ pass rates count an undetected run, or one without a prediction at
+    t_λ, as a failure (denominator ``n_runs``), and the undetected runs are listed in
+    ``undetected``.
     """
     det = [r for r in runs if r.get("detected")]
     summary: dict[str, Any] = {
@@ -261,9 +264,12 @@ def summarise(runs: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any]:
             key = f"{lam:g}"
             vals = [r[who][key] for r in det if r[who].get(key) is not None]
             with_ci(s, f"ra_lambda_{key}", [v["ra"] for v in vals])
-            passed = [float(v["alpha_lambda_pass"]) for v in vals]
-            passed += [0.0] * (len(runs) - len(det))  # undetected: an α-λ failure
-            with_ci(s, f"alpha_lambda_pass_rate_{key}", passed)
+            n_pass = sum(bool(v["alpha_lambda_pass"]) for v in vals)
+            # undetected (or no prediction at t_λ): an α-λ failure; pass/fail of independent
+            # runs is binomial, so the exact Clopper-Pearson interval
+            rate_key = f"alpha_lambda_pass_rate_{key}"
+            s[rate_key] = n_pass / len(runs) if runs else None
+            s[f"{rate_key}_ci"] = list(clopper_pearson(n_pass, len(runs))) if runs else None
         s["alpha_lambda_pass_rate"] = s["alpha_lambda_pass_rate_0.5"]
         s["alpha_lambda_pass_rate_ci"] = s["alpha_lambda_pass_rate_0.5_ci"]
         with_ci(s, "mae_s", [r[who]["mae_s"] for r in det])
