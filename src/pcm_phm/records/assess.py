@@ -79,7 +79,7 @@ def training_blocks(run: RecordedRun, config: AssessConfig, reference_flow: floa
     """Block means of a whole training run (offline: its last block included)."""
     dt = config.block_dt
     if dt is None:
-        dt = DEFAULT_BLOCK_SAMPLES * float(np.median(np.diff(run.time)))
+        dt = float(f"{DEFAULT_BLOCK_SAMPLES * float(np.median(np.diff(run.time))):.12g}")
     return block_means(run.time, run.dp_pa, dt, run.flow, config.min_flow_fraction, reference_flow)
 
 

@@ -315,7 +315,10 @@ class Monitor:
         elif self.prior is not None and self.prior.n_train > 0:
             dt = float(self.prior.block_dt)
         elif t.size >= 2:
-            dt = DEFAULT_BLOCK_SAMPLES * float(np.median(np.diff(t[:SAMPLES_FOR_BLOCK_DT])))
+            # 12 significant digits: 10 x 0.1 s gives blocks of exactly 1 s (round stamps)
+            dt = float(
+                f"{DEFAULT_BLOCK_SAMPLES * float(np.median(np.diff(t[:SAMPLES_FOR_BLOCK_DT]))):.12g}"
+            )
         else:
             return  # one sample and the stream ended: nothing to block
         self.t0 = float(t[0])
