@@ -134,4 +134,4 @@ def test_cli_detect(tmp_path, capsys) -> None:
         "F_co",
     ]
     assert main(missing) == 2
-    assert "fs_db" in capsys.readouterr().err
+    assert "--fs-db=" in capsys.readouterr().err  # the flag as typed

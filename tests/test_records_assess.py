@@ -9,9 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pcm_phm.api import assess_columns
 from pcm_phm.cli import main
 from pcm_phm.prognosis.models import isotonic
-from pcm_phm.records.assess import OUTPUT_COLUMNS, AssessConfig, assess_run
+from pcm_phm.records.assess import AssessConfig, assess_run
 from pcm_phm.records.baseline import exponential_rul, fit_exponential
 from pcm_phm.records.hi_model import block_means
 from pcm_phm.records.readers import RecordedRun
@@ -79,13 +80,13 @@ def test_cli_assess_writes_one_csv_with_run_column(tmp_path: Path) -> None:
     )
     assert rc == 0
     df = pd.read_csv(out)
-    assert list(df.columns) == ["run", *OUTPUT_COLUMNS]
+    assert list(df.columns) == list(assess_columns("s"))
     assert set(df["run"]) == {"run1", "run2"}
     last = df[df["run"] == "run1"].iloc[-12]  # ~ 120 s before the end, after detection
     assert bool(last["alarm"])
-    true = EOL_S - last["time"]
-    assert abs(last["rul_median"] - true) < 0.25 * true + 10
-    assert df.loc[~df["alarm"], "rul_median"].isna().all()
+    true = EOL_S - last["time_s"]
+    assert abs(last["rul_median_s"] - true) < 0.25 * true + 10
+    assert df.loc[~df["alarm"], "rul_median_s"].isna().all()
 
 
 def test_block_means_skip_pump_off_samples() -> None:

@@ -40,8 +40,10 @@ def test_unit_factors_against_definitions() -> None:
     assert dp_to_pa(2.0, "bar") == 2.0e5
     assert dp_to_pa(7.0, "Pa") == 7.0
     assert pa_to_dp(dp_to_pa(3.3, "psi"), "psi") == pytest.approx(3.3)
+    assert dp_to_pa(1.0, "kPa") == 1.0e3
+    assert dp_to_pa(1.0, "psid") == dp_to_pa(1.0, "psi")  # psi differential
     with pytest.raises(InputError, match="dp_unit"):
-        dp_to_pa(1.0, "kpa")
+        dp_to_pa(1.0, "mmHg")
 
 
 @pytest.mark.parametrize("unit, factor", [("psi", PSI_TO_PA), ("bar", 1e5), ("pa", 1.0)])
@@ -96,7 +98,7 @@ def test_misnamed_column_lists_available(
     csv = tmp_path / "run.csv"
     _table().to_csv(csv, index=False)
     err = _run_bad(tmp_path, capsys, _assess(tmp_path, csv, cols=("--dp-col", "DP_psi")))
-    assert "dp_col='DP_psi'" in err
+    assert "--dp-col='DP_psi'" in err  # the flag as typed
     assert "available columns: t_s, dp, p_up, p_down, flow, temp" in err
 
 
@@ -106,7 +108,7 @@ def test_nan_names_column_and_row(tmp_path: Path, capsys: pytest.CaptureFixture[
     csv = tmp_path / "run.csv"
     df.to_csv(csv, index=False)
     err = _run_bad(tmp_path, capsys, _assess(tmp_path, csv))
-    assert "dp_col='dp'" in err and "row 17" in err
+    assert "--dp-col='dp'" in err and "row 17" in err
 
 
 @pytest.mark.parametrize("kind, value", [("repeated", None), ("decreasing", -1.0)])
@@ -138,7 +140,7 @@ def test_unknown_unit_and_column_combination(
     args = _assess(tmp_path, csv)
     args[args.index("psi")] = "mmHg"
     err = _run_bad(tmp_path, capsys, args)
-    assert "dp_unit='mmHg'" in err and "bar, pa, psi" in err
+    assert "--dp-unit='mmHg'" in err and "'kpa', 'bar', 'psi', 'psid'" in err
     err = _run_bad(tmp_path, capsys, _assess(tmp_path, csv, cols=("--p-up-col", "p_up")))
     assert "--p-down-col" in err
     err = _run_bad(
@@ -153,7 +155,7 @@ def test_temperature_out_of_range(tmp_path: Path, capsys: pytest.CaptureFixture[
     csv = tmp_path / "run.csv"
     df.to_csv(csv, index=False)
     err = _run_bad(tmp_path, capsys, _assess(tmp_path, csv, "--temperature-col", "temp"))
-    assert "temperature_col" in err
+    assert "--temperature-col" in err
 
 
 def test_train_run_that_never_fails(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

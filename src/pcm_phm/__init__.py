@@ -3,28 +3,65 @@
 The pipeline, one subpackage a stage: ``physics`` (simulator) → ``scenarios`` (operating
 conditions, uncertainty, debris) → ``campaigns`` (databases) → ``features`` → ``detection`` →
 ``prognosis`` → ``evaluation`` (metrics) → ``report``; ``records`` reads real sensor data.
+
+The public API (:mod:`pcm_phm.api`, one function per ``pcm-phm`` command) is exported here
+lazily, so that ``import pcm_phm`` stays fast: :func:`simulate`, :func:`filter_curve`,
+:func:`build_feature_selection_database`, :func:`build_testing_database`,
+:func:`database_info`, :func:`rank_features`, :func:`detect`, :func:`prognose`,
+:func:`assess`, :func:`validate_phme20`, :func:`run_study`; and the online
+:class:`~pcm_phm.records.monitor.Monitor` with its :class:`AssessConfig`.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "simulate", "Monitor", "AssessConfig"]
+API_FUNCTIONS = (
+    "simulate",
+    "filter_curve",
+    "build_feature_selection_database",
+    "build_testing_database",
+    "database_info",
+    "rank_features",
+    "detect",
+    "prognose",
+    "assess",
+    "validate_phme20",
+    "run_study",
+)
 
+__all__ = ["__version__", *API_FUNCTIONS, "Monitor", "AssessConfig"]
 
-def simulate(*args: Any, **kwargs: Any) -> Any:
-    """Simulate the PCM; see :func:`pcm_phm.simulation.simulate`."""
-    from pcm_phm.simulation import simulate as _simulate
-
-    return _simulate(*args, **kwargs)
+if TYPE_CHECKING:  # pragma: no cover
+    from pcm_phm.api import assess as assess
+    from pcm_phm.api import build_feature_selection_database as build_feature_selection_database
+    from pcm_phm.api import build_testing_database as build_testing_database
+    from pcm_phm.api import database_info as database_info
+    from pcm_phm.api import detect as detect
+    from pcm_phm.api import filter_curve as filter_curve
+    from pcm_phm.api import prognose as prognose
+    from pcm_phm.api import rank_features as rank_features
+    from pcm_phm.api import run_study as run_study
+    from pcm_phm.api import simulate as simulate
+    from pcm_phm.api import validate_phme20 as validate_phme20
+    from pcm_phm.records.monitor import AssessConfig as AssessConfig
+    from pcm_phm.records.monitor import Monitor as Monitor
 
 
 def __getattr__(name: str) -> Any:
-    """Lazy exports: :class:`~pcm_phm.records.monitor.Monitor` and its ``AssessConfig``."""
+    """Lazy exports: the :mod:`pcm_phm.api` functions, ``Monitor`` and ``AssessConfig``."""
+    if name in API_FUNCTIONS:
+        from pcm_phm import api
+
+        return getattr(api, name)
     if name in ("Monitor", "AssessConfig"):
         from pcm_phm.records import monitor
 
         return getattr(monitor, name)
     raise AttributeError(f"module 'pcm_phm' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

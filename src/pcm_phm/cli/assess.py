@@ -1,36 +1,58 @@
 """``pcm-phm assess``: detection and RUL prognosis on recorded runs (CSV or Parquet).
 
-One output CSV with ``time, alarm, confidence, rul_mean, rul_median, rul_p05, rul_p95,
-rul_censored`` (in the input's time unit; RUL empty before detection; ``rul_censored`` the share
-of the RUL distribution cut at the horizon), and a leading ``run`` column when several files
-are given. ``--train`` gives earlier run-to-failure runs to learn the priors from. Each run is
-assessed causally by :class:`pcm_phm.records.monitor.Monitor`: a row at time t uses only the
-samples before t, never the length or the end of the file.
+One output CSV (``--out``), always with the same columns, times in the input's time unit
+``U`` (``--time-unit``, default ``s``): ``run, time_U, alarm, confidence, rul_mean_U,
+rul_median_U, rul_p05_U, rul_p95_U, rul_censored_fraction, rul_capped``. RULs are empty
+before detection; ``rul_censored_fraction`` is the share of the RUL distribution beyond the
+prognosis horizon (reported as the horizon) and ``rul_capped`` says the median is at the
+horizon (the true RUL is at least that). ``--train`` gives earlier run-to-failure runs to
+learn the prior from; without it the prior is weak, and a warning says what it assumes. Each
+run is assessed causally by :class:`pcm_phm.records.monitor.Monitor`: a row at time t uses
+only the samples before t, never the length or the end of the file. :func:`pcm_phm.api.assess`.
 """
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
-from pcm_phm.cli._util import seed_arg
+from pcm_phm.cli._util import add_command, add_overwrite, output_path, seed_arg
 from pcm_phm.errors import InputError
 from pcm_phm.io import atomic_path
 
+DESCRIPTION = """\
+Causal detection and RUL prognosis on recorded runs (CSV or Parquet).
+
+Output columns (U = --time-unit, the unit of --time-col):
+  run, time_U, alarm, confidence, rul_mean_U, rul_median_U, rul_p05_U, rul_p95_U,
+  rul_censored_fraction (share of the RUL distribution beyond the horizon, reported as it),
+  rul_capped (the median is at the horizon: the true RUL is at least that).
+RULs are empty before detection. Without --train the prior is weak (a warning says what it
+assumes). --train takes every file after it up to the next option: put the FILEs to assess
+first, or repeat --train, or end its list with -- after which only FILEs follow."""
+
+EXAMPLE = """\
+pcm-phm assess val1.csv --train tr1.csv tr2.csv --time-col "Time(s)" \\
+    --p-up-col "Upstream_Pressure(psi)" --p-down-col "Downstream_Pressure(psi)" \\
+    --dp-unit psi --failure-dp 20 --out val1-rul.csv
+pcm-phm assess --time-col t --dp-col dp --dp-unit kpa --failure-dp 140 --out rul.csv \\
+    --train tr1.csv tr2.csv -- val1.csv val2.csv   (-- ends the --train list)"""
+
 
 def run(args: argparse.Namespace) -> int:
-    from pcm_phm.records.assess import AssessConfig, assess_runs
-    from pcm_phm.records.readers import ColumnSpec, dp_to_pa, read_runs
+    from pcm_phm.api import assess
 
-    out = Path(args.out)
-    if out.suffix.lower() != ".csv":
-        raise InputError("out", args.out, "a file name ending in .csv")
-    if not out.parent.exists():
-        raise InputError("out", args.out, "a path in an existing folder")
-    if not args.failure_dp > 0:
-        raise InputError("failure_dp", args.failure_dp, "a positive pressure in --dp-unit")
-    spec = ColumnSpec(
+    if not args.files:
+        if args.train:
+            raise InputError(
+                "FILE", None, f"at least one run to assess: --train took every file after it "
+                f"({', '.join(args.train)}); put the FILEs first or end the --train list with --",
+            )  # fmt: skip
+        raise InputError("FILE", None, "at least one recorded run to assess")
+    out = output_path("--out", args.out, (".csv",), args.overwrite)
+    result = assess(
+        args.files,
+        args.failure_dp,
         time_col=args.time_col,
         dp_unit=args.dp_unit,
         dp_col=args.dp_col,
@@ -38,59 +60,94 @@ def run(args: argparse.Namespace) -> int:
         p_down_col=args.p_down_col,
         flow_col=args.flow_col,
         temperature_col=args.temperature_col,
-    )
-    failure_pa = float(dp_to_pa(args.failure_dp, args.dp_unit))
-    runs = read_runs(args.files, spec)
-    train = read_runs(args.train, spec) if args.train else []
-    config = AssessConfig(
-        n_particles=args.particles,
-        seed=args.seed,
+        train=args.train or (),
+        time_unit=args.time_unit,
+        particles=args.particles,
         predict_every=args.predict_every,
+        block_dt=args.block_dt,
         baseline=args.baseline,
         baseline_span=args.baseline_span,
-        block_dt=args.block_dt,
+        seed=args.seed,
+        progress=len(args.files) > 1 and not args.quiet,
     )
-    table = assess_runs(runs, failure_pa, train=train, config=config)
+    table = result.table
     with atomic_path(out) as tmp:
         table.to_csv(tmp, index=False, na_rep="")
-    detected = table[table["alarm"]]
-    print(f"assessed {len(runs)} run(s), {len(table)} rows -> {out}")
-    if len(detected):
-        last = table.iloc[-1]
-        print(f"last row: time={last['time']:.6g} rul_median={last['rul_median']:.6g}")
+    u = result.time_unit
+    n_runs = len(result.detection_time)
+    print(f"assessed {n_runs} run(s), {len(table)} rows -> {out}")
+    for name, t_det in result.detection_time.items():
+        rows = table[table["run"] == name]
+        last = rows.iloc[-1]
+        detected = f"detected at {t_det:.6g} {u}" if t_det == t_det else "no fault detected"
+        rul = ""
+        if bool(last["alarm"]) and last[f"rul_median_{u}"] == last[f"rul_median_{u}"]:
+            capped = " (capped at the horizon)" if bool(last["rul_capped"]) else ""
+            rul = (
+                f"; last row at {last[f'time_{u}']:.6g} {u}: RUL median "
+                f"{last[f'rul_median_{u}']:.6g} {u}{capped}"
+            )
+        print(f"  {name}: {detected}{rul}")
     return 0
 
 
 def register(subparsers: Any) -> None:
-    p = subparsers.add_parser(
-        "assess", help="detection and RUL prognosis on recorded runs (CSV/Parquet)"
+    p = add_command(
+        subparsers, "assess", "detection and RUL prognosis on recorded runs (CSV/Parquet)",
+        EXAMPLE, description=DESCRIPTION,
+    )  # fmt: skip
+    p.add_argument("files", nargs="*", metavar="FILE", help="recorded runs (.csv or .parquet)")
+    p.add_argument("--time-col", required=True, metavar="COL", help="time column")
+    p.add_argument(
+        "--time-unit", default="s", metavar="U",
+        help="unit of --time-col, used in the output column names (time_U, rul_median_U)",
+    )  # fmt: skip
+    p.add_argument("--dp-col", metavar="COL", help="filter differential-pressure column")
+    p.add_argument("--p-up-col", metavar="COL", help="upstream pressure column (with --p-down-col)")
+    p.add_argument(
+        "--p-down-col", metavar="COL", help="downstream pressure column (with --p-up-col)"
     )
-    p.add_argument("files", nargs="+", metavar="FILE", help="recorded runs (.csv or .parquet)")
-    p.add_argument("--time-col", required=True, help="time column (its unit is kept)")
-    p.add_argument("--dp-col", help="filter differential-pressure column")
-    p.add_argument("--p-up-col", help="upstream pressure column (with --p-down-col)")
-    p.add_argument("--p-down-col", help="downstream pressure column (with --p-up-col)")
-    p.add_argument("--flow-col", help="flow column (samples with the pump off are skipped)")
-    p.add_argument("--temperature-col", help="temperature column [degC] (read and checked)")
-    p.add_argument("--dp-unit", required=True, help="unit of the pressure columns: pa, bar, psi")
+    p.add_argument(
+        "--flow-col", metavar="COL", help="flow column (samples with the pump off are skipped)"
+    )
+    p.add_argument(
+        "--temperature-col", metavar="COL", help="temperature column [degC] (read and checked)"
+    )
+    p.add_argument(
+        "--dp-unit",
+        required=True,
+        metavar="{pa,kpa,bar,psi,psid}",
+        help="unit of the pressure columns and of --failure-dp (any case; psid = psi differential)",
+    )
     p.add_argument("--failure-dp", required=True, type=float, help="failure dP in --dp-unit")
-    p.add_argument("--train", nargs="+", metavar="FILE", help="run-to-failure runs for the priors")
-    p.add_argument("--out", required=True, help="output CSV")
-    p.add_argument("--particles", type=int, default=1000, help="particles (default 1000)")
-    p.add_argument("--predict-every", type=float, help="prediction interval [time unit]")
+    p.add_argument(
+        "--train", nargs="+", action="extend", metavar="FILE",
+        help="run-to-failure runs to learn the prior from (repeatable; end the list with --)",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, metavar="FILE", help="output table (.csv)")
+    p.add_argument("--particles", type=int, default=1000, help="particles of the filter")
+    p.add_argument(
+        "--predict-every", type=float, metavar="T",
+        help="prediction interval [time unit] (default: 2 blocks)",
+    )  # fmt: skip
     p.add_argument(
         "--block-dt",
         type=float,
+        metavar="T",
         help="block length [time unit] (default: the training runs', else 10 sample intervals)",
     )
     p.add_argument(
         "--baseline-span",
         type=float,
+        metavar="T",
         help="healthy initial span of each run [time unit] (default: 15 %% of the shortest "
         "training life, else 30 blocks)",
     )
     p.add_argument(
-        "--baseline", default="run", choices=("run", "train"), help="healthy baseline source"
-    )
+        "--baseline", default="run", choices=("run", "train"),
+        help="healthy baseline: the run's initial span, or the training runs' early blocks",
+    )  # fmt: skip
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed")
-    p.set_defaults(func=run)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_overwrite(p)
+    p.set_defaults(func=run, field_flags={"particles": "--particles"})

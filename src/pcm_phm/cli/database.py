@@ -2,51 +2,42 @@
 
 - ``pcm-phm database feature-selection --out DIR [--levels 21] [--per-level 200] [--seed S]``
 - ``pcm-phm database testing --out DIR [--histories 50] [--healthy-histories N] [--seed S]``
-- ``pcm-phm database info DIR [--json]``
+- ``pcm-phm database info DIR [--json [FILE|-]]`` (``--json`` alone: stdout)
 
 Both builds take ``--workers N`` (local processes, default every CPU) or ``--scheduler
 tcp://host:port`` (a Dask cluster), ``--overwrite``, ``--quiet``, ``--config FILE`` (a TOML
 table handed to the plan) and ``--chunk-size N``. A build resumes where an interrupted one
-stopped; rerunning a complete one does nothing. The plans come from
-:mod:`pcm_phm.campaigns.plans`, the engine from :mod:`pcm_phm.campaigns.runner`.
+stopped; rerunning a complete one does nothing. The builds are
+:func:`pcm_phm.api.build_feature_selection_database` and
+:func:`pcm_phm.api.build_testing_database`.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import sys
-import tomllib
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from pcm_phm.errors import InputError
+from pcm_phm.cli._util import (
+    add_command,
+    add_json,
+    add_overwrite,
+    check_new,
+    int_at_least,
+    print_help,
+    seed_arg,
+    write_json,
+)
 
-
-def _int_at_least(minimum: int) -> Callable[[str], int]:
-    """argparse type: an integer >= ``minimum``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{value} is not >= {minimum}")
-        return value
-
-    return parse
-
-
-_positive_int = _int_at_least(1)
-_non_negative_int = _int_at_least(0)
+_positive_int = int_at_least(1)
+_non_negative_int = int_at_least(0)
 
 
 def _add_build_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="database folder")
-    parser.add_argument("--seed", type=int, default=None, help="master seed (default: the plan's)")
+    parser.add_argument("--seed", type=seed_arg, default=0, help="master seed")
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--workers", type=_positive_int, default=None, metavar="N",
@@ -67,65 +58,63 @@ def _add_build_options(parser: argparse.ArgumentParser) -> None:
         "--chunk-size", type=_positive_int, default=None, metavar="N",
         help="tasks per Parquet chunk (default: about 100 chunks)",
     )  # fmt: skip
+    parser.set_defaults(field_flags={"out_dir": "--out"})
 
 
 def register(subparsers: Any) -> None:
     """Add ``database`` and its sub-commands to the ``pcm-phm`` parser."""
-    parser = subparsers.add_parser(
-        "database", help="build the simulation databases or summarise one",
-        description="Build the simulation databases (resumable; local pool or Dask), or "
-        "summarise one.",
+    parser = add_command(
+        subparsers, "database", "build the simulation databases or summarise one",
+        "pcm-phm database feature-selection --out fs-db --levels 5 --per-level 12\n"
+        "pcm-phm database testing --out test-db --histories 4 --healthy-histories 2\n"
+        "pcm-phm database info fs-db",
+        description="Build the simulation databases (resumable: rerun an interrupted build to "
+        "continue it; local pool or Dask), or summarise one.",
     )  # fmt: skip
-    sub = parser.add_subparsers(dest="database_command", required=True)
+    sub = parser.add_subparsers(dest="database_command", metavar="SUBCOMMAND")
+    parser.set_defaults(func=print_help(parser))
 
-    fs = sub.add_parser("feature-selection", help="occlusion levels x simulations per level")
-    fs.add_argument("--levels", type=_positive_int, default=21, help="occlusion levels (21)")
-    fs.add_argument(
-        "--per-level", type=_positive_int, default=200, help="simulations per level (200)"
-    )
+    fs = add_command(
+        sub, "feature-selection", "occlusion levels x simulations per level",
+        "pcm-phm database feature-selection --out fs-db --levels 5 --per-level 12 --workers 2",
+    )  # fmt: skip
+    fs.add_argument("--levels", type=int_at_least(2), default=21, help="occlusion levels")
+    fs.add_argument("--per-level", type=_positive_int, default=200, help="simulations per level")
     _add_build_options(fs)
     fs.set_defaults(func=run_feature_selection)
 
-    test = sub.add_parser("testing", help="run-to-failure histories")
-    test.add_argument("--histories", type=_non_negative_int, default=50, help="histories (50)")
+    test = add_command(
+        sub, "testing", "run-to-failure histories (and healthy ones)",
+        "pcm-phm database testing --out test-db --histories 4 --healthy-histories 2",
+    )  # fmt: skip
     test.add_argument(
-        "--healthy-histories", type=_non_negative_int, default=None, metavar="N",
-        help="histories without debris growth (default: the plan's)",
+        "--histories", type=_non_negative_int, default=50, help="run-to-failure histories"
+    )
+    test.add_argument(
+        "--healthy-histories", type=_non_negative_int, default=25, metavar="N",
+        help="histories without debris growth",
     )  # fmt: skip
     _add_build_options(test)
     test.set_defaults(func=run_testing)
 
-    info = sub.add_parser("info", help="summary of a database folder")
+    info = add_command(
+        sub, "info", "summary of a database folder", "pcm-phm database info fs-db --json -"
+    )
     info.add_argument("dir", metavar="DIR", help="database folder")
-    info.add_argument("--json", action="store_true", help="print the whole summary as JSON")
-    info.set_defaults(func=run_info)
+    add_json(info, "the whole summary", optional_value=True)
+    add_overwrite(info, "an existing --json FILE")
+    info.set_defaults(func=run_info, field_flags={"path": "DIR"})
 
 
-def read_config_file(path: str | None) -> dict[str, Any] | None:
-    """The TOML table in ``path`` (None when no file is given)."""
-    if path is None:
-        return None
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except OSError as exc:
-        raise InputError("config", path, f"a readable TOML file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("config", path, f"a valid TOML file ({exc})") from None
-
-
-def _plans() -> Any:
-    return importlib.import_module("pcm_phm.campaigns.plans")
-
-
-def _build(plan: Any, args: argparse.Namespace) -> int:
+def _build(args: argparse.Namespace, builder: Any, **plan: Any) -> int:
     from pcm_phm.campaigns.executors import BuildError, TaskError
-    from pcm_phm.campaigns.runner import build_database
 
     try:
-        report = build_database(
-            plan,
+        report = builder(
             args.out,
+            **plan,
+            seed=args.seed,
+            config=args.config,
             workers=args.workers,
             scheduler=args.scheduler,
             overwrite=args.overwrite,
@@ -140,32 +129,28 @@ def _build(plan: Any, args: argparse.Namespace) -> int:
     return 0
 
 
-def _kwargs(**values: Any) -> dict[str, Any]:
-    return {k: v for k, v in values.items() if v is not None}
-
-
 def run_feature_selection(args: argparse.Namespace) -> int:
     """Build the feature-selection database."""
-    config = read_config_file(args.config)
-    plan = _plans().feature_selection_plan(
-        **_kwargs(levels=args.levels, per_level=args.per_level, seed=args.seed), config=config
+    from pcm_phm.api import build_feature_selection_database
+
+    return _build(
+        args, build_feature_selection_database, levels=args.levels, per_level=args.per_level
     )
-    return _build(plan, args)
 
 
 def run_testing(args: argparse.Namespace) -> int:
     """Build the testing database."""
-    config = read_config_file(args.config)
-    plan = _plans().testing_plan(
-        **_kwargs(
-            histories=args.histories, healthy_histories=args.healthy_histories, seed=args.seed
-        ),
-        config=config,
+    from pcm_phm.api import build_testing_database
+
+    return _build(
+        args,
+        build_testing_database,
+        histories=args.histories,
+        healthy_histories=args.healthy_histories,
     )
-    return _build(plan, args)
 
 
-def _size(n_bytes: int) -> str:
+def size_text(n_bytes: int) -> str:
     value = float(n_bytes)
     for unit in ("B", "kB", "MB", "GB"):
         if value < 1000 or unit == "GB":
@@ -176,11 +161,12 @@ def _size(n_bytes: int) -> str:
 
 def run_info(args: argparse.Namespace) -> int:
     """Print the summary of a database folder."""
-    from pcm_phm.campaigns.runner import database_info
+    from pcm_phm.api import database_info
 
+    check_new("--json", args.json, args.overwrite)
     info = database_info(args.dir)
     if args.json:
-        print(json.dumps(info, indent=2, default=str))
+        write_json(args.json, json.loads(json.dumps(info, default=str)))
         return 0
     engine_keys = {
         "format", "kind", "config", "config_hash", "seed", "package_version", "created",
@@ -197,7 +183,7 @@ def run_info(args: argparse.Namespace) -> int:
             "tasks",
             f"{info['n_tasks']} in {info['n_chunks']} chunks of {info['chunk_size']} "
             f"({len(info['chunks_done'])} done, {info['chunk_files']} files, "
-            f"{_size(info['size_bytes'])})",
+            f"{size_text(info['size_bytes'])})",
         ),
         ("seed", str(info["seed"])),
         ("config hash", str(info["config_hash"])),

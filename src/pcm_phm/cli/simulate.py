@@ -1,13 +1,19 @@
-"""``pcm-phm simulate``: one PCM snapshot to Parquet (and optionally a figure)."""
+"""``pcm-phm simulate``: one PCM snapshot to Parquet (and optionally a figure); :func:`pcm_phm.api.simulate`."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 
-from pcm_phm.cli._util import output_path, seed_arg
+from pcm_phm.cli._util import add_command, add_overwrite, output_path, seed_arg
 from pcm_phm.errors import InputError
 from pcm_phm.io import atomic_path
+
+LARGE_OUTPUT_BYTES = 100e6
+"""Above this estimated table size [B] simulate warns before it starts."""
+SECONDS_PER_SIMULATED_S = 0.017
+"""Wall time per simulated second on the 2-core reference machine [s/s] (2000 s took 34 s)."""
 
 
 def _float(text: str) -> float:
@@ -18,45 +24,60 @@ def _float(text: str) -> float:
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("simulate", help="simulate one PCM snapshot with a clogging HP filter")
-    p.add_argument(
-        "--occlusion", type=_float, required=True, help="HP-filter layer-1 occlusion in [0, 1]"
+    p = add_command(
+        sub,
+        "simulate",
+        "simulate one PCM snapshot with a clogging HP filter",
+        "pcm-phm simulate --occlusion 0.4 --condition hover --duration 2 --out snap.parquet "
+        "--plot snap.png",
     )
-    p.add_argument("--condition", default="cruise", help="operating condition name")
+    p.add_argument(
+        "--occlusion", type=_float, required=True, help="HP-filter layer-1 occlusion in [0, 1] [-]"
+    )
+    p.add_argument(
+        "--condition",
+        default="cruise",
+        help="operating condition: ground, takeoff_climb, hover, cruise, manoeuvre, "
+        "descent_landing",
+    )
     p.add_argument("--duration", type=_float, default=2.0, help="simulated time [s]")
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed (commands, sensor noise)")
-    p.add_argument("--temperature", type=_float, default=None, help="oil temperature [degC]")
-    p.add_argument("--params", default=None, help="parameter table (TOML), default: packaged")
-    p.add_argument("--out", required=True, help="output Parquet file")
-    p.add_argument("--plot", default=None, help="optional figure (PNG)")
-    p.set_defaults(func=run)
+    p.add_argument(
+        "--temperature", type=_float, default=None,
+        help="oil temperature [degC] (default: the condition's mean)",
+    )  # fmt: skip
+    p.add_argument(
+        "--params", default=None, metavar="FILE",
+        help="parameter table (TOML) (default: the packaged physics/params.toml)",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, metavar="FILE", help="output table (.parquet)")
+    p.add_argument("--plot", default=None, metavar="FILE", help="figure of the snapshot (.png)")
+    add_overwrite(p)
+    p.set_defaults(func=run, field_flags={"temperature_c": "--temperature"})
 
 
 def run(args: argparse.Namespace) -> int:
+    from pcm_phm.api import simulate, simulation_size_bytes
+    from pcm_phm.cli.database import size_text
     from pcm_phm.physics.params import load_params
-    from pcm_phm.scenarios.conditions import get_condition
-    from pcm_phm.simulation import simulate
 
-    if not math.isfinite(args.occlusion) or not 0.0 <= args.occlusion <= 1.0:
-        raise InputError("--occlusion", args.occlusion, "a number in [0, 1]")
     if not math.isfinite(args.duration) or args.duration <= 0:
         raise InputError("--duration", args.duration, "a number of seconds > 0")
-    if args.temperature is not None and (
-        not math.isfinite(args.temperature) or not -54.0 <= args.temperature <= 135.0
-    ):
-        raise InputError("--temperature", args.temperature, "a temperature in [-54, 135] degC")
-    get_condition(args.condition)
-    out = output_path("--out", args.out, (".parquet",))
-    plot = output_path("--plot", args.plot, (".png",)) if args.plot else None
+    out = output_path("--out", args.out, (".parquet",), args.overwrite)
+    plot = output_path("--plot", args.plot, (".png",), args.overwrite) if args.plot else None
     params = load_params(args.params) if args.params else None
+    size = simulation_size_bytes(args.duration, params)
+    if size > LARGE_OUTPUT_BYTES:
+        print(
+            f"pcm-phm simulate: warning: --duration {args.duration:g} s gives a table of about "
+            f"{size_text(size)} in memory (rows x columns x 8 bytes) and takes about "
+            f"{args.duration * SECONDS_PER_SIMULATED_S:.0f} s; --duration is in seconds",
+            file=sys.stderr,
+        )
     res = simulate(
-        args.occlusion,
-        args.condition,
-        args.duration,
-        args.seed,
-        params,
-        temperature_c=args.temperature,
-    )
+        args.occlusion, args.condition, args.duration, args.seed,
+        temperature_c=args.temperature, params=params,
+    )  # fmt: skip
     df = res.to_pandas()
     with atomic_path(out) as tmp:
         df.to_parquet(tmp, index=False)

@@ -1,28 +1,42 @@
-"""``pcm-phm study``: the whole chain, from the databases to the HTML report."""
+"""``pcm-phm study``: the whole chain, from the databases to the HTML report; :func:`pcm_phm.api.run_study`.
+
+A rerun into the same ``--out`` reuses its complete databases (the study's resumable outputs);
+``--overwrite`` replaces databases built with another configuration.
+"""
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from typing import Any
 
+from pcm_phm.cli._util import add_command, int_at_least
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("study", help="run the whole PHM design study and write its report")
-    p.add_argument("--config", default=None, help="study configuration (TOML)")
-    p.add_argument("--out", default="study-output", help="output folder (default study-output)")
+    p = add_command(
+        sub, "study", "run the whole PHM design study and write its report",
+        "pcm-phm study --out study-output\npcm-phm study --quick --out quick-study",
+    )  # fmt: skip
+    p.add_argument("--config", default=None, metavar="FILE", help="study configuration (TOML)")
+    p.add_argument("--out", default="study-output", metavar="DIR", help="output folder")
     p.add_argument("--quick", action="store_true", help="a small version for smoke tests")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, default=None, help="local worker processes")
-    g.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://host:port")
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    g.add_argument(
+        "--workers", type=int_at_least(1), default=None, metavar="N",
+        help="local worker processes (default: every CPU)",
+    )  # fmt: skip
+    g.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS",
+        help="Dask scheduler address tcp://host:port",
+    )  # fmt: skip
+    p.add_argument("--quiet", action="store_true", help="no progress bars or stage lines")
     p.add_argument(
         "--overwrite",
         action="store_true",
         help="replace databases in --out that were built with another configuration",
     )
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, field_flags={"out_dir": "--out"})
 
 
 def _fig(m: dict[str, Any], key: str) -> str:
@@ -34,22 +48,14 @@ def _fig(m: dict[str, Any], key: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pcm_phm.errors import InputError
-    from pcm_phm.study import load_config, run_study
+    from pcm_phm.api import run_study
 
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", args.workers, "an integer >= 1")
-    cfg = load_config(args.config, quick=args.quick)
     t0 = time.perf_counter()
-    summary = run_study(
-        args.out,
-        cfg,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        quiet=args.quiet,
-        overwrite=args.overwrite,
-        log=lambda s: print(s, file=sys.stderr),
-    )
+    result = run_study(
+        args.out, args.config, quick=args.quick, workers=args.workers,
+        scheduler=args.scheduler, quiet=args.quiet, overwrite=args.overwrite,
+    )  # fmt: skip
+    summary = result.summary
     dev = summary.get("development", {}).get("features", {})
     for fleet, features in (("evaluation", summary["features"]), ("development", dev)):
         for feat, m in features.items():
@@ -58,5 +64,5 @@ def run(args: argparse.Namespace) -> int:
                 f"{_fig(m, 'detection_degradation_median')} of critical, false alarms "
                 f"{_fig(m, 'false_alarm_rate')} (upper 95 % {_fig(m, 'false_alarm_rate_upper95')})"
             )
-    print(f"study done in {time.perf_counter() - t0:.0f} s: {args.out}/report.html")
+    print(f"study done in {time.perf_counter() - t0:.0f} s: {result.report}")
     return 0

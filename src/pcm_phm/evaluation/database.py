@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -28,6 +29,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm
 
 from pcm_phm.errors import InputError
 from pcm_phm.evaluation import metrics as M
@@ -106,6 +108,23 @@ class PrognosisResult:
                 df.to_parquet(tmp, index=False)
         write_json_atomic(path / "metrics.json", self.metrics)
         return path
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The predictions table (a copy): one row per prediction, units in the column names."""
+        return self.predictions.copy()
+
+    def plot(
+        self, folder: str | os.PathLike[str], hazard: tuple[float, float] | None = None
+    ) -> list[Path]:
+        """Write the figures (``ra_vs_time``, ``alpha_lambda``, ``prognosis``,
+        ``alpha_lambda_history``, PNG) atomically under ``folder``; returns their paths.
+        ``hazard``: the band [-] drawn on the prognosis figure (default: the settings' band)."""
+        from pcm_phm.evaluation.figures import prognosis_figures, save_figures
+
+        lo, hi = hazard if hazard is not None else self.metrics["settings"]["hazard_degradation"]
+        roles = ("ra_vs_time", "alpha_lambda", "prognosis", "alpha_lambda_history")
+        figs = prognosis_figures(self, (float(lo), float(hi)))
+        return save_figures(figs, {r: f"{r}.png" for r in roles}, folder)
 
 
 def detection_times(per_history: pd.DataFrame) -> dict[int, float | None]:
@@ -420,6 +439,7 @@ def prognose_database(
     alpha_ph: float = 0.1,  # Saxena et al. 2010 (PH bounds ± 0.1 EoL)
     keep_distributions: int = 1,
     ci_seed: int | None = None,
+    progress: bool = False,
 ) -> PrognosisResult:
     """Prognose every detected faulty history of a testing database and score it.
 
@@ -477,6 +497,8 @@ def prognose_database(
         Keep the RUL distributions of this many histories (for plots).
     ci_seed : int, optional
         Seed of the bootstrap intervals of the metrics (default ``seed``).
+    progress : bool
+        A progress bar over the faulty histories on stderr (off by default).
 
     Every default above was chosen on the development testing database (the study's
     ``test-db``, or one of its design and size), on the feature-selection database, or from the
@@ -531,7 +553,13 @@ def prognose_database(
     undetected: list[int] = []  # of those, no alarm before the end of life
     censored: list[int] = []  # faulty, filter never reached φ_crit: no RUL to score
     n_kept = 0
-    for _, hist in faulty.groupby("history_id", sort=True):
+    groups = faulty.groupby("history_id", sort=True)
+    bar = tqdm(
+        total=groups.ngroups, desc=f"prognose {feature}", unit="history", file=sys.stderr,
+        disable=not progress, dynamic_ncols=True,
+    )  # fmt: skip
+    for _, hist in groups:
+        bar.update(1)
         hid = int(hist["history_id"].iloc[0])
         eol = float(hist["eol_fh"].iloc[0])
         (failing if math.isfinite(eol) else censored).append(hid)
@@ -555,6 +583,7 @@ def prognose_database(
         "degradation_std", "growth_est_per_fh", "growth_std_per_fh", "ra", "alpha_mass", "ph_mass",
         "censored_fraction", "detection_time_fh", "eol_fh",
     ]  # fmt: skip
+    bar.close()
     predictions = pd.DataFrame(pred_rows, columns=columns)
     tracks = pd.DataFrame(track_rows)
     metrics = summarise(predictions, settings, failing, undetected, len(failing) + len(censored))

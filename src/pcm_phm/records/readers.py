@@ -31,16 +31,26 @@ from pcm_phm.errors import InputError
 
 PSI_TO_PA = 6894.757293168361  # 1 psi [Pa]
 BAR_TO_PA = 1.0e5  # 1 bar [Pa]
-DP_UNITS_TO_PA: dict[str, float] = {"pa": 1.0, "bar": BAR_TO_PA, "psi": PSI_TO_PA}
+KPA_TO_PA = 1.0e3  # 1 kPa [Pa]
+DP_UNITS_TO_PA: dict[str, float] = {
+    "pa": 1.0,
+    "kpa": KPA_TO_PA,
+    "bar": BAR_TO_PA,
+    "psi": PSI_TO_PA,
+    "psid": PSI_TO_PA,  # psi differential: a pressure difference in psi
+}
 
 
 def dp_to_pa(value: float | NDArray[np.float64], unit: str) -> NDArray[np.float64] | float:
-    """Convert a pressure from ``unit`` (``pa``, ``bar`` or ``psi``) to [Pa].
+    """Convert a pressure from ``unit`` (``pa``, ``kpa``, ``bar``, ``psi`` or ``psid``, the
+    psi differential; any case) to [Pa].
 
     >>> round(float(dp_to_pa(20.0, "psi")), 1)
     137895.1
-    >>> float(dp_to_pa(1.5, "bar"))
-    150000.0
+    >>> float(dp_to_pa(20.0, "psid")) == float(dp_to_pa(20.0, "psi"))
+    True
+    >>> float(dp_to_pa(1.5, "bar")), float(dp_to_pa(150.0, "kPa"))
+    (150000.0, 150000.0)
     """
     return value * _unit_factor(unit)
 
