@@ -94,7 +94,12 @@ def test_rank_features_orders_physics_features_first(tables) -> None:
     fs, test = tables
     table = rank_features(fs, test)
     assert list(table.columns[: len(METRICS) + 2]) == ["feature", *METRICS, "score"]
-    assert (np.diff(table["score"].to_numpy()) <= 0).all()
+    ranked = table[~table["uses_truth"]]
+    assert (np.diff(ranked["score"].to_numpy()) <= 0).all()
+    assert ranked["rank"].tolist() == list(range(1, len(ranked) + 1))
+    refs = table[table["uses_truth"]]  # simulation truth: listed after, not ranked
+    assert "F_true_flow" in set(refs["feature"]) and refs["rank"].isna().all()
+    assert refs.index.min() > ranked.index.max()
     order = list(table["feature"])
     assert order.index("F_co") < order.index("dp_raw")
     assert order.index("F_co") < order.index("dp_over_q")

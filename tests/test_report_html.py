@@ -396,3 +396,16 @@ def test_malformed_development_metrics_name_the_field(tmp_path: Path) -> None:
     with pytest.raises(InputError) as info:
         render_report(tmp_path)
     assert info.value.field == "metrics.json:development.features.F_co.coverage_90"
+
+
+def test_ranking_rows_list_truth_features_as_references_without_a_rank() -> None:
+    from pcm_phm.report.html import ranking_rows
+
+    ranking = [
+        {"feature": "F_true_flow", "score": 0.95, "uses_truth": True},
+        {"feature": "F_co", "score": 0.9, "uses_truth": False},
+        {"feature": "dp_raw", "score": 0.4, "uses_truth": False},
+    ]
+    _, rows = ranking_rows(ranking)
+    assert [r["rank"] for r in rows] == [1, 2, "ref."]
+    assert rows[0]["feature"] == "F_co" and rows[2]["feature"].startswith("F_true_flow (reference")

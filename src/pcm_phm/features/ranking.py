@@ -281,7 +281,9 @@ def rank_features(
     fisher_degradation: float = 0.3,
     weights: Mapping[str, float] | None = None,
 ) -> pd.DataFrame:
-    """Rank features: one row per feature with every metric and ``score``, best first.
+    """Rank features: one row per feature with every metric, ``score``, ``uses_truth`` and
+    ``rank`` (1 = best), best first; features that need simulation truth (``uses_truth``,
+    e.g. ``F_true_flow``) are references: listed after the ranked ones, with ``rank`` NaN.
 
     ``fs_features`` is a feature-selection table holding the feature columns next to
     ``occlusion``, ``degradation`` and ``condition``; ``test_features`` a testing table with
@@ -317,4 +319,10 @@ def rank_features(
             }
         )
     table = pd.DataFrame(rows)
-    return table.sort_values("score", ascending=False, kind="stable").reset_index(drop=True)
+    # references (features that need simulation truth, e.g. F_true_flow) are listed after the
+    # ranked features, without a rank: they cannot be computed in service
+    table = table.sort_values(["uses_truth", "score"], ascending=[True, False], kind="stable")
+    table = table.reset_index(drop=True)
+    ranked = ~table["uses_truth"].to_numpy(dtype=bool)
+    table["rank"] = np.where(ranked, np.cumsum(ranked), np.nan)
+    return table

@@ -139,17 +139,30 @@ def plot_results_vs_paper(
 
 
 def plot_ranking_scores(ranking: Sequence[Mapping[str, Any]], path: str | os.PathLike[str]) -> Path:
-    """Horizontal bars of the combined ``score`` per feature, best on top."""
-    rows = sorted(
-        ((str(r["feature"]), _number(r.get("score"))) for r in ranking),
-        key=lambda item: -math.inf if math.isnan(item[1]) else item[1],
-    )
+    """Horizontal bars of the combined ``score`` per feature, best on top; a feature that uses
+    simulation truth (``uses_truth``) is drawn hatched, below the ranked ones, as a reference."""
+    refs = {str(r["feature"]) for r in ranking if r.get("uses_truth")}
+    rows = sorted(  # bottom to top: the references, then the ranked ones, best on top
+        (
+            (str(r["feature"]) + (" (reference)" if str(r["feature"]) in refs else ""),
+             _number(r.get("score")))
+            for r in ranking
+        ),
+        key=lambda item: (
+            not item[0].endswith(" (reference)"),
+            -math.inf if math.isnan(item[1]) else item[1],
+        ),
+    )  # fmt: skip
     names = [name for name, _ in rows]
     scores = [0.0 if math.isnan(score) else score for _, score in rows]
     fig = Figure(figsize=(7.0, 0.45 * len(rows) + 1.0))
     ax = fig.subplots()
     colours = [_COLOURS["run"] if name in FEATURES else _COLOURS["paper"] for name in names]
-    ax.barh(names, scores, color=colours)
+    bars = ax.barh(names, scores, color=colours)
+    for bar, name in zip(bars, names, strict=True):
+        if name.endswith(" (reference)"):
+            bar.set_hatch("//")
+            bar.set_alpha(0.5)
     ax.set_xlabel("combined score [-]")
     ax.set_title("Feature ranking (blue: F_co, F_AS)")
     ax.grid(axis="x", alpha=0.3)

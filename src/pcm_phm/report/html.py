@@ -744,7 +744,8 @@ def fleet_notes(metrics: Mapping[str, Any]) -> list[dict[str, str]]:
 
 
 def ranking_rows(ranking: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[dict[str, Any]]]:
-    """Columns and rows of the ranking table, best ``score`` first.
+    """Columns and rows of the ranking table, best ``score`` first; features that use
+    simulation truth (``uses_truth``) come last as references, without a rank.
 
     One precision per column (:func:`_column_decimals`): 3 decimals for the [-1, 1] criteria,
     3 significant digits of the column's largest value for ratios such as Fisher and SNR.
@@ -752,7 +753,7 @@ def ranking_rows(ranking: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[
     extra = []
     for row in ranking:
         for key in row:
-            if key != "feature" and key not in RANKING_COLUMNS and key not in extra:
+            if key not in ("feature", "rank") and key not in RANKING_COLUMNS and key not in extra:
                 extra.append(key)
     columns = list(RANKING_COLUMNS) + extra
 
@@ -760,10 +761,16 @@ def ranking_rows(ranking: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[
         number = _as_number(row.get("score"))
         return -math.inf if number is None else number
 
+    def reference(row: Mapping[str, Any]) -> bool:
+        return bool(row.get("uses_truth"))
+
+    # references (simulation truth, e.g. F_true_flow) after the ranked features, without a rank
     ordered = sorted(ranking, key=score, reverse=True)
+    ordered = [r for r in ordered if not reference(r)] + [r for r in ordered if reference(r)]
     decimals = {column: _column_decimals([r.get(column) for r in ordered]) for column in columns}
     rows = []
-    for rank, row in enumerate(ordered, start=1):
+    rank = 0
+    for row in ordered:
         cells = []
         for column in columns:
             value = row.get(column)
@@ -774,7 +781,13 @@ def ranking_rows(ranking: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[
                 cells.append(Cell(format_value(value, "plain")))
             else:
                 cells.append(Cell(f"{number:.{decimals[column]}f}"))
-        rows.append({"rank": rank, "feature": str(row["feature"]), "cells": cells})
+        if reference(row):
+            label: int | str = "ref."
+            name = f"{row['feature']} (reference: uses simulation truth)"
+        else:
+            rank += 1
+            label, name = rank, str(row["feature"])
+        rows.append({"rank": label, "feature": name, "cells": cells})
     return columns, rows
 
 
