@@ -433,7 +433,7 @@ def read_database(
     found = manifest.get("kind")
     if kind is not None and found is not None and found != kind:
         other = {"feature-selection": "fs_db", "testing": "test_db"}.get(str(found))
-        hint = f"; is it the {other} swapped with {field}?" if other and other != field else ""
+        hint = f"; are {field} and {other} swapped?" if other and other != field else ""
         raise InputError(field, text, f"a {kind} database, but this is a {found} database{hint}")
     if not any(f.endswith(".parquet") for f in os.listdir(data)):
         raise InputError(field, text, f"{allowed} (no Parquet file under data/)")
@@ -807,7 +807,7 @@ def weak_prior_message(config: Any) -> str:
         "baseline level to the failure dP over that life (rate spread: a factor e either way); "
         f"RULs beyond {config.horizon_factor:g} x max(elapsed time, that life) are capped at "
         "it (rul_capped). Such RULs can rise while the truth falls: give run-to-failure runs "
-        "(train=..., --train) for usable RULs"
+        "with --train (Python: train=...) for usable RULs"
     )
 
 

@@ -45,10 +45,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.files:
         if args.train:
             raise InputError(
-                "FILE", None, f"at least one run to assess: --train took every file after it "
+                "FILE", "(none)", f"at least one run to assess: --train took every file after it "
                 f"({', '.join(args.train)}); put the FILEs first or end the --train list with --",
             )  # fmt: skip
-        raise InputError("FILE", None, "at least one recorded run to assess")
+        raise InputError("FILE", "(none)", "at least one recorded run to assess")
     out = output_path("--out", args.out, (".csv",), args.overwrite)
     result = assess(
         args.files,
