@@ -393,7 +393,7 @@ def format_table(result: dict[str, Any]) -> str:
         lines.append(
             f"{split} ({s['n_detected']}/{s['n_runs']} runs detected, detection at "
             f"{_fmt(s['detection_fraction_median'], '{:.2f}')} of life, median; "
-            "95 % bootstrap intervals over runs)"
+            "95 % intervals over runs)"
         )
         lines.append(f"  {'metric':<26}" + "".join(f"{w:>24}" for w in who))
         for label, key, fmt in rows:
