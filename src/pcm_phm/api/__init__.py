@@ -1,0 +1,86 @@
+"""The public Python API: one function per ``pcm-phm`` command, the CLI being a thin layer on it.
+
+=======================================  ==================================================
+function                                 command
+=======================================  ==================================================
+:func:`simulate`                         ``pcm-phm simulate``
+:func:`filter_curve`                     ``pcm-phm filter-curve``
+:func:`build_feature_selection_database` ``pcm-phm database feature-selection``
+:func:`build_testing_database`           ``pcm-phm database testing``
+:func:`database_info`                    ``pcm-phm database info``
+:func:`rank_features`                    ``pcm-phm features rank``
+:func:`detect`                           ``pcm-phm detect``
+:func:`prognose`                         ``pcm-phm prognose``
+:func:`assess`                           ``pcm-phm assess``
+:func:`validate_phme20`                  ``pcm-phm validate phme20``
+:func:`run_study`                        ``pcm-phm study``
+=======================================  ==================================================
+
+Every function is re-exported lazily by :mod:`pcm_phm` (``pcm_phm.detect(...)``). One module
+a stage: :mod:`~pcm_phm.api.simulation`, :mod:`~pcm_phm.api.databases`,
+:mod:`~pcm_phm.api.fleet` (ranking, detection, prognosis), :mod:`~pcm_phm.api.records`
+(recorded runs, PHME20) and :mod:`~pcm_phm.api.study`. Mistakes raise
+:class:`pcm_phm.errors.InputError` naming the parameter (the CLI names the flag instead).
+Units are SI inside; the exceptions are stated: flight hours [fh] on the simulated fleets,
+the recorded file's own time unit in :func:`assess`.
+"""
+
+from __future__ import annotations
+
+from pcm_phm.api._common import PathLike
+from pcm_phm.api.databases import (
+    build_feature_selection_database,
+    build_testing_database,
+    database_info,
+    read_database,
+)
+from pcm_phm.api.fleet import (
+    PROGNOSE_FIGURES,
+    PROGNOSE_FILES,
+    RankingResult,
+    detect,
+    hazard_from_manifest,
+    prognose,
+    prognose_outputs,
+    rank_features,
+)
+from pcm_phm.api.records import (
+    DP_UNITS,
+    AssessResult,
+    ValidationResult,
+    assess,
+    assess_columns,
+    validate_phme20,
+    weak_prior_message,
+)
+from pcm_phm.api.simulation import FilterCurve, filter_curve, simulate, simulation_size_bytes
+from pcm_phm.api.study import StudyResult, run_study
+
+__all__ = [
+    "DP_UNITS",
+    "PROGNOSE_FIGURES",
+    "PROGNOSE_FILES",
+    "AssessResult",
+    "FilterCurve",
+    "PathLike",
+    "RankingResult",
+    "StudyResult",
+    "ValidationResult",
+    "assess",
+    "assess_columns",
+    "build_feature_selection_database",
+    "build_testing_database",
+    "database_info",
+    "detect",
+    "filter_curve",
+    "hazard_from_manifest",
+    "prognose",
+    "prognose_outputs",
+    "rank_features",
+    "read_database",
+    "run_study",
+    "simulate",
+    "simulation_size_bytes",
+    "validate_phme20",
+    "weak_prior_message",
+]

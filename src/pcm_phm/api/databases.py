@@ -1,0 +1,234 @@
+"""Database functions of the public API: build the two simulation databases, read and summarise one."""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import TYPE_CHECKING, Any
+
+from pcm_phm.api._common import PathLike
+from pcm_phm.errors import InputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from pcm_phm.campaigns.runner import BuildReport
+
+
+def _config_table(config: dict[str, Any] | PathLike | None) -> dict[str, Any] | None:
+    import tomllib
+
+    if config is None or isinstance(config, dict):
+        return config
+    try:
+        with open(config, "rb") as fh:
+            return tomllib.load(fh)
+    except OSError as exc:
+        raise InputError("config", str(config), f"a readable TOML file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("config", str(config), f"a valid TOML file ({exc})") from None
+
+
+def _build(plan: Any, out_dir: PathLike, **options: Any) -> BuildReport:
+    from pcm_phm.campaigns.runner import build_database
+
+    return build_database(plan, out_dir, **options)
+
+
+def build_feature_selection_database(
+    out_dir: PathLike,
+    *,
+    levels: int = 21,
+    per_level: int = 200,
+    seed: int = 0,
+    config: dict[str, Any] | PathLike | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    overwrite: bool = False,
+    quiet: bool = False,
+    chunk_size: int | None = None,
+) -> BuildReport:
+    """Build (or resume) the feature-selection database: occlusion levels x simulations.
+
+    Parameters
+    ----------
+    out_dir : path
+        Database folder (``manifest.json`` + ``data/*.parquet``); created if missing.
+    levels : int, default 21
+        Occlusion levels, evenly spaced from 0 (new) to 1 (jammed) [-].
+    per_level : int, default 200
+        Simulations per level, split across the operating conditions by time share.
+    seed : int, default 0
+        Master seed; each simulation's seed derives from it.
+    config : dict or path, optional
+        Overrides: a TOML table (or file) with a ``[feature_selection]`` section
+        (``duration_s`` [s], ``windows``).
+    workers : int, optional
+        Local worker processes; default every CPU, 1 runs in-process.
+    scheduler : str, optional
+        Dask scheduler address ``tcp://host:port`` instead of local workers.
+    overwrite : bool, default False
+        Replace a database of another configuration already in ``out_dir``.
+    quiet : bool, default False
+        No progress bar on stderr.
+    chunk_size : int, optional
+        Tasks per Parquet chunk; default about 100 chunks.
+
+    Returns
+    -------
+    BuildReport
+        What this call did (records and chunks written, seconds); ``summary()``, ``to_dict()``.
+
+    Examples
+    --------
+    >>> import pcm_phm
+    >>> rep = pcm_phm.build_feature_selection_database(  # doctest: +SKIP
+    ...     "fs-db", levels=3, per_level=6, workers=1)
+    >>> rep.complete  # doctest: +SKIP
+    True
+    """
+    from pcm_phm.campaigns.plans import feature_selection_plan
+
+    plan = feature_selection_plan(
+        levels=levels, per_level=per_level, seed=seed, config=_config_table(config)
+    )
+    return _build(
+        plan, out_dir, workers=workers, scheduler=scheduler, overwrite=overwrite, quiet=quiet,
+        chunk_size=chunk_size,
+    )  # fmt: skip
+
+
+def build_testing_database(
+    out_dir: PathLike,
+    *,
+    histories: int = 50,
+    healthy_histories: int = 25,
+    seed: int = 0,
+    config: dict[str, Any] | PathLike | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    overwrite: bool = False,
+    quiet: bool = False,
+    chunk_size: int | None = None,
+) -> BuildReport:
+    """Build (or resume) the testing database: run-to-failure and healthy histories.
+
+    Parameters
+    ----------
+    out_dir : path
+        Database folder; created if missing.
+    histories : int, default 50
+        Run-to-failure histories (debris from Archard's law clogging the filter).
+    healthy_histories : int, default 25
+        Histories without debris growth (for the false-alarm rate).
+    seed : int, default 0
+        Master seed.
+    config : dict or path, optional
+        Overrides: a TOML table (or file) with a ``[testing]`` section (``step_fh`` [fh],
+        ``duration_s`` [s], ``windows``, ``healthy_max_fh`` [fh]).
+    workers : int, optional
+        Local worker processes; default every CPU, 1 runs in-process.
+    scheduler : str, optional
+        Dask scheduler address ``tcp://host:port`` instead of local workers.
+    overwrite : bool, default False
+        Replace a database of another configuration already in ``out_dir``.
+    quiet : bool, default False
+        No progress bar on stderr.
+    chunk_size : int, optional
+        Tasks per Parquet chunk; default about 100 chunks.
+
+    Returns
+    -------
+    BuildReport
+        What this call did; ``summary()``, ``to_dict()``.
+
+    Examples
+    --------
+    >>> import pcm_phm
+    >>> rep = pcm_phm.build_testing_database(  # doctest: +SKIP
+    ...     "test-db", histories=2, healthy_histories=1, workers=1)
+    """
+    from pcm_phm.campaigns.plans import testing_plan
+
+    plan = testing_plan(
+        histories=histories, healthy_histories=healthy_histories, seed=seed,
+        config=_config_table(config),
+    )  # fmt: skip
+    return _build(
+        plan, out_dir, workers=workers, scheduler=scheduler, overwrite=overwrite, quiet=quiet,
+        chunk_size=chunk_size,
+    )  # fmt: skip
+
+
+def database_info(path: PathLike) -> dict[str, Any]:
+    """Summary of a database folder (manifest, state, size, columns).
+
+    Parameters
+    ----------
+    path : path
+        Database folder.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``kind``, ``complete``, ``n_records``, ``size_bytes`` [B], ``columns`` ...
+
+    Examples
+    --------
+    >>> import pcm_phm
+    >>> pcm_phm.database_info("fs-db")["kind"]  # doctest: +SKIP
+    'feature-selection'
+    """
+    from pcm_phm.campaigns.runner import database_info as _info
+
+    return _info(path)
+
+
+def read_database(
+    path: PathLike, field: str, kind: str | None = None
+) -> tuple[Any, dict[str, Any]]:
+    """Records and manifest of a database folder; :class:`InputError` on ``field`` if it is not
+    one, or if its manifest's ``kind`` is not ``kind`` (a swapped database is named as such)."""
+    import pandas as pd
+
+    text = os.fspath(path)
+    allowed = f"a {kind or 'pcm-phm'} database folder with manifest.json and data/*.parquet"
+    data = os.path.join(text, "data")
+    if not os.path.isdir(text) or not os.path.isdir(data):
+        raise InputError(field, text, allowed)
+    manifest: dict[str, Any] = {}
+    mpath = os.path.join(text, "manifest.json")
+    if os.path.exists(mpath):
+        try:
+            with open(mpath, encoding="utf-8") as fh:
+                manifest = json.load(fh)
+        except (OSError, json.JSONDecodeError):
+            raise InputError(field, text, f"{allowed} (manifest.json unreadable)") from None
+    found = manifest.get("kind")
+    if kind is not None and found is not None and found != kind:
+        other = {"feature-selection": "fs_db", "testing": "test_db"}.get(str(found))
+        hint = f"; are {field} and {other} swapped?" if other and other != field else ""
+        raise InputError(field, text, f"a {kind} database, but this is a {found} database{hint}")
+    if not any(f.endswith(".parquet") for f in os.listdir(data)):
+        raise InputError(field, text, f"{allowed} (no Parquet file under data/)")
+    try:
+        records = pd.read_parquet(data)
+    except Exception as exc:  # pyarrow raises several types for broken files
+        raise InputError(field, text, f"{allowed} ({type(exc).__name__})") from None
+    return records, manifest
+
+
+def feature_tables(fs_db: PathLike, test_db: PathLike) -> tuple[Any, Any, Any, dict[str, Any]]:
+    """Both record tables with the feature columns, the fitted model and the test manifest."""
+    from pcm_phm.features.model import FeatureModel, with_features
+
+    fs, fs_manifest = read_database(fs_db, "fs_db", "feature-selection")
+    test, test_manifest = read_database(test_db, "test_db", "testing")
+    model = FeatureModel.fit(fs, fluid=str(fs_manifest.get("fluid", "MIL-PRF-5606")))
+    return with_features(fs, model), with_features(test, model), model, test_manifest
+
+
+def check_feature(feature: str, fs: Any, test: Any) -> None:
+    from pcm_phm.features.definitions import get_feature
+
+    get_feature(feature)
+    if feature not in fs.columns or feature not in test.columns:
+        raise InputError("feature", feature, "a feature whose columns both databases hold")
