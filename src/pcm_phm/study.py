@@ -82,11 +82,11 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False)
     if path is not None:
         p = Path(path)
         if not p.is_file():
-            raise InputError("--config", str(path), "an existing TOML file")
+            raise InputError("config", str(path), "an existing TOML file")
         try:
             user = tomllib.loads(p.read_text())
         except tomllib.TOMLDecodeError as exc:
-            raise InputError("--config", str(path), f"valid TOML ({exc})") from None
+            raise InputError("config", str(path), f"valid TOML ({exc})") from None
         for sec, table in user.items():
             if sec not in _ALLOWED or not isinstance(table, dict):
                 raise InputError(f"config.{sec}", "(unknown section)", f"one of {sorted(_ALLOWED)}")

@@ -164,9 +164,9 @@ def feature_selection_plan(
     """Plan of the feature-selection database (``levels`` x ``per_level`` simulations)."""
     cfg = {**FS_DEFAULTS, **((config or {}).get("feature_selection", {}))}
     _check_snapshot("feature_selection", cfg)
-    cfg["levels"] = _check_int("--levels", levels, 2)
-    cfg["per_level"] = _check_int("--per-level", per_level, 1)
-    _check_int("--seed", seed, 0)
+    cfg["levels"] = _check_int("levels", levels, 2)
+    cfg["per_level"] = _check_int("per_level", per_level, 1)
+    _check_int("seed", seed, 0)
     params, conditions, _, _ = _context()
     counts = condition_counts(conditions, cfg["per_level"])
     tasks = []
@@ -235,11 +235,11 @@ def testing_plan(
     """Plan of the testing database: ``histories`` run-to-failure + ``healthy_histories``."""
     cfg = {**TEST_DEFAULTS, **((config or {}).get("testing", {}))}
     _check_snapshot("testing", cfg)
-    cfg["histories"] = _check_int("--histories", histories, 0)
-    cfg["healthy_histories"] = _check_int("--healthy-histories", healthy_histories, 0)
-    _check_int("--seed", seed, 0)
+    cfg["histories"] = _check_int("histories", histories, 0)
+    cfg["healthy_histories"] = _check_int("healthy_histories", healthy_histories, 0)
+    _check_int("seed", seed, 0)
     if cfg["histories"] + cfg["healthy_histories"] < 1:
-        raise InputError("--histories", histories, "at least one history in all")
+        raise InputError("histories", histories, "at least one history in all")
     if cfg.get("healthy_max_fh", 0) is None:  # absent and None alike: the default length
         cfg.pop("healthy_max_fh")  # (kept out of the config, so the config hash is unchanged)
     if "healthy_max_fh" in cfg:
