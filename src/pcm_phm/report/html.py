@@ -753,7 +753,9 @@ def ranking_rows(ranking: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[
     extra = []
     for row in ranking:
         for key in row:
-            if key not in ("feature", "rank") and key not in RANKING_COLUMNS and key not in extra:
+            if key in ("feature", "rank", "uses_truth"):  # shown as the rank column instead
+                continue
+            if key not in RANKING_COLUMNS and key not in extra:
                 extra.append(key)
     columns = list(RANKING_COLUMNS) + extra
 
