@@ -141,8 +141,9 @@ def test_prognose_refuses_then_replaces_every_earlier_output(
     fs, test = dbs
     out = tmp_path / "out"
     argv = ["prognose", "--fs-db", str(fs), "--test-db", str(test), "--feature", "F_co"]
-    argv += ["--out", str(out), "--particles", "100", "--quiet"]
-    assert _run(argv, capsys)[0] == 0
+    argv += ["--out", str(out), "--particles", "100"]
+    rc, _, err = _run(argv, capsys)
+    assert rc == 0 and "prognose F_co" in err and "history" in err  # the progress bar
     figure = out / "figures" / "prognosis.png"
     assert figure.exists()
     (out / "notes.txt").write_text("mine")
