@@ -141,6 +141,14 @@ def _validate(occlusion: Any, duration: Any) -> tuple[float, float]:
     return float(occlusion), float(duration)
 
 
+def output_rate_hz(params: Any) -> float:
+    """Sample rate of a simulation's output table [Hz]: the fastest of the sensors it records."""
+    sens = params.sensors
+    return float(
+        max(s.rate_hz for s in (sens.supply_pressure, sens.dp_hp_filter, sens.dp_orifice, sens.lvdt))
+    )
+
+
 def simulate(
     occlusion: float = 0.0,
     condition: str | Condition = "cruise",
@@ -183,15 +191,7 @@ def simulate(
     rng_cmd, rng_noise, rng_off = (np.random.default_rng(s) for s in ss.spawn(3))
 
     dt = p.numerics.time_step_s
-    rate = max(
-        s.rate_hz
-        for s in (
-            p.sensors.supply_pressure,
-            p.sensors.dp_hp_filter,
-            p.sensors.dp_orifice,
-            p.sensors.lvdt,
-        )
-    )
+    rate = output_rate_hz(p)
     decim = max(1, int(round(1.0 / (rate * dt))))
     n_settle = int(round(settle_s / (dt * decim))) * decim
     n_main = int(round(dur / (dt * decim))) * decim

@@ -77,17 +77,10 @@ def simulation_size_bytes(duration: float, params: PCMParams | None = None) -> i
     True
     """
     from pcm_phm.physics.params import default_params
+    from pcm_phm.simulation import output_rate_hz
 
     p = default_params() if params is None else params
-    rate = max(
-        s.rate_hz
-        for s in (
-            p.sensors.supply_pressure,
-            p.sensors.dp_hp_filter,
-            p.sensors.dp_orifice,
-            p.sensors.lvdt,
-        )
-    )
+    rate = output_rate_hz(p)
     columns = 26  # time, sensors and truths of SimulationResult.to_pandas at this version
     return int(math.ceil(float(duration) * rate) * columns * 8)
 
