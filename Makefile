@@ -24,6 +24,7 @@ browser:
 
 lint: setup
 	$(BIN)/ruff check src tests bench
+	$(BIN)/ruff format --check src tests bench
 	$(BIN)/mypy src/pcm_phm
 
 test: setup browser lint

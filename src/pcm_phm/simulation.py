@@ -145,7 +145,9 @@ def output_rate_hz(params: Any) -> float:
     """Sample rate of a simulation's output table [Hz]: the fastest of the sensors it records."""
     sens = params.sensors
     return float(
-        max(s.rate_hz for s in (sens.supply_pressure, sens.dp_hp_filter, sens.dp_orifice, sens.lvdt))
+        max(
+            s.rate_hz for s in (sens.supply_pressure, sens.dp_hp_filter, sens.dp_orifice, sens.lvdt)
+        )
     )
 
 
