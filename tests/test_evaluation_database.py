@@ -275,3 +275,19 @@ def test_detection_at_or_after_eol_is_undetected() -> None:
     assert m["alpha_lambda_pass_rate"] <= 0.5  # history 1 fails whatever history 0 does
     assert m["coverage_90_all"] == pytest.approx(m["histories"][0]["coverage_90"] / 2)
     assert m["settings"]["ci_seed"] == 9
+
+
+def test_end_of_life_probability_columns(result) -> None:  # type: ignore[no-untyped-def]
+    """P(RUL <= h) columns (issue 12): monotone in h, consistent with the percentiles."""
+    from pcm_phm.evaluation.database import EOL_HORIZONS_FH, eol_probability_column
+
+    p = result.predictions
+    cols = [eol_probability_column(h) for h in EOL_HORIZONS_FH]
+    probs = p[cols].to_numpy(dtype=float)
+    assert ((probs >= 0) & (probs <= 1)).all()
+    assert (np.diff(probs, axis=1) >= 0).all()
+    for h, col in zip(EOL_HORIZONS_FH, cols, strict=True):
+        # the 5th percentile at or below h <=> at least 5 % of the mass at or below h
+        below = p["rul_p05_fh"].to_numpy(dtype=float) <= h
+        assert (p.loc[below, col] >= 0.05 - 1e-9).all()
+        assert (p.loc[~below, col] < 0.05 + 1e-9).all()

@@ -18,13 +18,6 @@ REQUIRED = (
 )
 
 
-@pytest.fixture(scope="module")
-def quick_study(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("study") / "out"
-    assert main(["study", "--quick", "--out", str(out), "--quiet", "--workers", "2"]) == 0
-    return out
-
-
 INTERVALS = (
     "ra_mean",
     "cra",

@@ -2,13 +2,13 @@
 
 The pipeline, one subpackage a stage: ``physics`` (simulator) → ``scenarios`` (operating
 conditions, uncertainty, debris) → ``campaigns`` (databases) → ``features`` → ``detection`` →
-``prognosis`` → ``evaluation`` (metrics) → ``report``; ``records`` reads real sensor data.
+``prognosis`` → ``evaluation`` (metrics) → ``maintenance`` (decisions) → ``report``; ``records`` reads real sensor data.
 
 The public API (:mod:`pcm_phm.api`, one function per ``pcm-phm`` command) is exported here
 lazily, so that ``import pcm_phm`` stays fast: :func:`simulate`, :func:`filter_curve`,
 :func:`build_feature_selection_database`, :func:`build_testing_database`,
 :func:`database_info`, :func:`rank_features`, :func:`detect`, :func:`prognose`,
-:func:`assess`, :func:`validate_phme20`, :func:`run_study`; and the online
+:func:`assess`, :func:`validate_phme20`, :func:`run_study`, :func:`run_maintenance`; and the online
 :class:`~pcm_phm.records.monitor.Monitor` with its :class:`AssessConfig`.
 """
 
@@ -30,6 +30,7 @@ API_FUNCTIONS = (
     "assess",
     "validate_phme20",
     "run_study",
+    "run_maintenance",
 )
 
 __all__ = ["__version__", *API_FUNCTIONS, "Monitor", "AssessConfig"]
@@ -43,6 +44,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.api import filter_curve as filter_curve
     from pcm_phm.api import prognose as prognose
     from pcm_phm.api import rank_features as rank_features
+    from pcm_phm.api import run_maintenance as run_maintenance
     from pcm_phm.api import run_study as run_study
     from pcm_phm.api import simulate as simulate
     from pcm_phm.api import validate_phme20 as validate_phme20

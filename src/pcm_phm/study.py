@@ -4,7 +4,8 @@ Stages, in order (each timed): feature-selection database -> development testing
 feature model and ranking -> detection and prognosis with each monitored feature (F_co, F_AS) on
 the development fleet -> the **evaluation fleet** (a second testing database of the same design
 with its own seed, built only now that every setting is frozen) and the same frozen chain on it
--> metrics -> real-data validation (PHME20) -> report.
+-> metrics -> real-data validation (PHME20) -> maintenance decisions (issue 12: replacement
+policies compared in cost and risk, settings chosen on the development fleet) -> report.
 
 Two fleets (issue 9). Every setting of the chain (detector and its options, prognosis priors,
 tuner bounds, thresholds, measurement model) is chosen on the development testing database
@@ -50,6 +51,15 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "evaluation": {"seed": None, "histories": 50, "healthy_histories": 60, "healthy_max_fh": None},
     "detection": {"detector": "ninety_ninety"},  # chosen on the development DB (detection.run)
     "prognosis": {"particles": 1000, "method": "first_passage"},  # development DB
+    # Maintenance decisions (issue 12, pcm_phm.maintenance): fleet of the policy comparison;
+    # feature None = the first of [study] features. Costs: maintenance/costs.toml.
+    "maintenance": {
+        "helicopters": 100,
+        "years": 10.0,
+        "utilisation_fh_per_year": 600.0,
+        "inspection_interval_fh": 100.0,
+        "feature": None,
+    },
 }
 QUICK_OVERRIDES: dict[str, Any] = {
     "feature_selection": {"levels": 6, "per_level": 12, "duration_s": 0.5, "windows": 2},
@@ -62,6 +72,7 @@ QUICK_OVERRIDES: dict[str, Any] = {
     },
     "evaluation": {"histories": 4, "healthy_histories": 3},
     "prognosis": {"particles": 300},
+    "maintenance": {"helicopters": 20, "years": 5.0},
 }
 EVALUATION_SEED_OFFSET = 1000
 """Default evaluation-fleet master seed = study seed + 1000; the development fleet uses study
@@ -140,6 +151,21 @@ def _check_values(cfg: dict[str, Any]) -> None:
             raise InputError(f"config.evaluation.{key}", n, "an integer >= 0")
     if ev["histories"] + ev["healthy_histories"] < 1:
         raise InputError("config.evaluation.histories", ev["histories"], "at least one history")
+    mcfg = cfg["maintenance"]
+    if mcfg["feature"] is not None and mcfg["feature"] not in feats:
+        raise InputError(
+            "config.maintenance.feature", mcfg["feature"], f"one of [study] features {feats}"
+        )
+    from pcm_phm.maintenance.fleet import FleetSpec
+
+    try:
+        FleetSpec(
+            helicopters=mcfg["helicopters"], years=mcfg["years"],
+            utilisation_fh_per_year=mcfg["utilisation_fh_per_year"],
+            inspection_interval_fh=mcfg["inspection_interval_fh"],
+        )  # fmt: skip
+    except InputError as exc:
+        raise InputError(f"config.maintenance.{exc.field}", exc.value, exc.allowed) from None
     h = ev["healthy_max_fh"]
     step = cfg["testing"]["step_fh"]
     step = float(step) if isinstance(step, int | float) and not isinstance(step, bool) else 0.0
@@ -246,6 +272,37 @@ def _feature_summary(res: Any, det_summary: dict[str, Any]) -> dict[str, Any]:
     """One feature's figures on one fleet: prognosis metrics and detection, each with ``_ci``."""
     m = {k: v for k, v in res.metrics.items() if k not in ("settings", "histories")}
     return {**m, **det_summary}
+
+
+def _maintenance(cfg: dict[str, Any], out: Path, figs: Path) -> dict[str, Any]:
+    """Policies compared on both fleets (issue 12): ``maintenance.json``, its figure; the
+    summary for ``metrics.json`` (selection, savings, the chosen and reference policies)."""
+    from pcm_phm.maintenance.fleet import FleetSpec
+    from pcm_phm.maintenance.run import run_on_study
+
+    mcfg = cfg["maintenance"]
+    feature = mcfg["feature"] or cfg["study"]["features"][0]
+    spec = FleetSpec(
+        helicopters=int(mcfg["helicopters"]), years=float(mcfg["years"]),
+        utilisation_fh_per_year=float(mcfg["utilisation_fh_per_year"]),
+        inspection_interval_fh=float(mcfg["inspection_interval_fh"]),
+        seed=int(cfg["study"]["seed"]),
+    )  # fmt: skip
+    res = run_on_study(out, feature=feature, spec=spec, ci_seed=int(cfg["study"]["seed"]))
+    payload = res.to_json()
+    write_json_atomic(out / "maintenance.json", payload)
+    res.plot(figs / "maintenance_risk_cost.png")
+    keep = [
+        r for r in payload["policies"]
+        if r["selected"] or r["manual"] or r["parameter"] is None or r["name"] == "weibull_optimal"
+    ]  # fmt: skip
+    return {
+        "feature": feature,
+        "selection": payload["selection"],
+        "savings": payload["savings"],
+        "policies": keep,
+        "weibull": payload["weibull"],
+    }
 
 
 def run_study(
@@ -397,6 +454,12 @@ def run_study(
     else:
         log("[study] PHME20 data not found: real-data validation skipped")
 
+    @stage("maintenance")
+    def _maint() -> dict[str, Any]:
+        return _maintenance(cfg, out, figs)
+
+    maintenance = _maint
+
     def fleet_info(folder: str, plan: Any, records: pd.DataFrame) -> dict[str, Any]:
         return {
             "database": folder,
@@ -426,6 +489,7 @@ def run_study(
                 "evaluation_records": len(ev_df),
             },
             **({"phme20": phme20} if phme20 is not None else {}),
+            "maintenance": maintenance,
             "quick": cfg.get("quick", False),
         }
     )

@@ -14,12 +14,13 @@ function                                 command
 :func:`assess`                           ``pcm-phm assess``
 :func:`validate_phme20`                  ``pcm-phm validate phme20``
 :func:`run_study`                        ``pcm-phm study``
+:func:`run_maintenance`                  ``pcm-phm maintenance``
 =======================================  ==================================================
 
 Every function is re-exported lazily by :mod:`pcm_phm` (``pcm_phm.detect(...)``). One module
 a stage: :mod:`~pcm_phm.api.simulation`, :mod:`~pcm_phm.api.databases`,
 :mod:`~pcm_phm.api.fleet` (ranking, detection, prognosis), :mod:`~pcm_phm.api.records`
-(recorded runs, PHME20) and :mod:`~pcm_phm.api.study`. Mistakes raise
+(recorded runs, PHME20), :mod:`~pcm_phm.api.study` and :mod:`~pcm_phm.api.maintenance`. Mistakes raise
 :class:`pcm_phm.errors.InputError` naming the parameter (the CLI names the flag instead).
 Units are SI inside; the exceptions are stated: flight hours [fh] on the simulated fleets,
 the recorded file's own time unit in :func:`assess`.
@@ -44,6 +45,7 @@ from pcm_phm.api.fleet import (
     prognose_outputs,
     rank_features,
 )
+from pcm_phm.api.maintenance import MAINTENANCE_FILES, maintenance_outputs, run_maintenance
 from pcm_phm.api.records import (
     DP_UNITS,
     AssessResult,
@@ -61,6 +63,7 @@ __all__ = [
     "PROGNOSE_FIGURES",
     "PROGNOSE_FILES",
     "AssessResult",
+    "MAINTENANCE_FILES",
     "FilterCurve",
     "PathLike",
     "RankingResult",
@@ -76,8 +79,10 @@ __all__ = [
     "hazard_from_manifest",
     "prognose",
     "prognose_outputs",
+    "maintenance_outputs",
     "rank_features",
     "read_database",
+    "run_maintenance",
     "run_study",
     "simulate",
     "simulation_size_bytes",

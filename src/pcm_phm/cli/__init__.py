@@ -35,6 +35,7 @@ COMMAND_MODULES = (
     "prognose",
     "assess",
     "validate",
+    "maintenance",
     "study",
 )
 

@@ -47,6 +47,34 @@ from pcm_phm.prognosis.rul import RULDistribution
 TUNER_BOUNDS = (1.0, 10.0)  # the growth-noise std stays in [1, 10] x its prior (inflation only)
 # chosen on the development testing DB (coverage figures in prognose_database's docstring)
 REQUIRED_COLUMNS = ("history_id", "time_fh", "healthy", "degradation", "eol_fh", "rul_fh")
+EOL_HORIZONS_FH = (
+    5.0,
+    10.0,
+    15.0,
+    20.0,
+    30.0,
+    50.0,
+    75.0,
+    100.0,
+    150.0,
+    200.0,
+    300.0,
+    400.0,
+    500.0,
+)
+"""Look-aheads h [fh] of the ``p_eol_within_<h>fh`` prediction columns, P(RUL <= h) from the
+RUL distribution (``RULDistribution.cdf``): what a replacement decision needs (issue 12:
+:mod:`pcm_phm.maintenance` interpolates between them). Not tuned: the snapshot step (10 fh) and
+the inspection intervals of a maintenance programme (50-300 fh)."""
+
+
+def eol_probability_column(h_fh: float) -> str:
+    """Name of the prediction column P(RUL <= ``h_fh``) [-].
+
+    >>> eol_probability_column(20.0)
+    'p_eol_within_20fh'
+    """
+    return f"p_eol_within_{h_fh:g}fh"
 
 
 @dataclass(frozen=True)
@@ -82,7 +110,8 @@ class PrognosisResult:
     predictions : DataFrame
         ``history_id, time_fh, rul_true_fh, rul_mean_fh, rul_median_fh, rul_p05_fh, rul_p25_fh,
         rul_p75_fh, rul_p95_fh, degradation_true, degradation_est, degradation_std, growth_est_per_fh,
-        growth_std_per_fh, ra, alpha_mass, ph_mass, censored_fraction, detection_time_fh, eol_fh``.
+        growth_std_per_fh, ra, alpha_mass, ph_mass, censored_fraction, detection_time_fh, eol_fh``
+        and ``p_eol_within_<h>fh`` = P(RUL <= h) [-] for h in :data:`EOL_HORIZONS_FH`.
     tracks : DataFrame
         The filter estimate at every measurement time of each prognosed history (``history_id,
         time_fh, feature_mean, degradation_true, degradation_est, degradation_std, growth_est_per_fh,
@@ -348,6 +377,13 @@ def prognose_history(
                 "censored_fraction": dist.censored_fraction,
                 "detection_time_fh": float(detection_time_fh),
                 "eol_fh": eol,
+                **dict(
+                    zip(
+                        (eol_probability_column(h) for h in EOL_HORIZONS_FH),
+                        (float(c) for c in dist.cdf(np.array(EOL_HORIZONS_FH))),
+                        strict=True,
+                    )
+                ),
             }
         )
         if keep_distributions:
@@ -582,6 +618,7 @@ def prognose_database(
         "rul_p25_fh", "rul_p75_fh", "rul_p95_fh", "degradation_true", "degradation_est",
         "degradation_std", "growth_est_per_fh", "growth_std_per_fh", "ra", "alpha_mass", "ph_mass",
         "censored_fraction", "detection_time_fh", "eol_fh",
+        *(eol_probability_column(h) for h in EOL_HORIZONS_FH),
     ]  # fmt: skip
     bar.close()
     predictions = pd.DataFrame(pred_rows, columns=columns)

@@ -87,6 +87,8 @@ REPORT_FIGURES: Final[Mapping[str, str]] = MappingProxyType(
         "alpha_lambda_F_AS": "alpha_lambda_F_AS.png",
         # records stage: PHME20 real-data validation
         "phme20": "phme20.png",
+        # maintenance stage: risk versus cost of the replacement policies (evaluation fleet)
+        "maintenance": "maintenance_risk_cost.png",
         # report stage itself (pcm_phm.report.figures), made from metrics.json / ranking.json
         "results_vs_paper": "report_results_vs_paper.png",
         "ranking_scores": "report_ranking_scores.png",
@@ -569,6 +571,9 @@ _CAPTIONS: Final[Mapping[str, str]] = MappingProxyType(
         "phme20": "PHME20 held-out validation runs: causal predictions of the particle filter "
         "(median and 90 % band) beside the exponential-extrapolation and Bayesian-similarity "
         "baselines.",
+        "maintenance": "Replacement policies on the evaluation fleet: in-flight clogging events "
+        "per 10⁵ fh against cost per flight hour, every sweep point with its 95 % intervals; "
+        "the Pareto front of the policies one can fly (oracles excluded) ringed.",
         "results_vs_paper": "This run against the paper and the goals.",
         "ranking_scores": "Combined ranking score per candidate feature.",
     }
@@ -982,7 +987,14 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
         phme20_source = "phme20.json"
     phme20_present = isinstance(phme20, Mapping) and bool(phme20)
 
-    keys = [k for k in REPORT_FIGURES if k != "phme20" or phme20_present]
+    from pcm_phm.report.maintenance import maintenance_context
+
+    maintenance = maintenance_context(root)
+    keys = [
+        k
+        for k in REPORT_FIGURES
+        if (k != "phme20" or phme20_present) and (k != "maintenance" or maintenance is not None)
+    ]
     figures = collect_figures(root, keys)
     ranking_columns, ranking_table = ranking_rows(ranking) if ranking else ([], [])
     timings, total_time = timing_rows(metrics.get("timings_s"))
@@ -1012,6 +1024,7 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
         "phme20_present": phme20_present,
         "phme20_source": phme20_source,
         "phme20_tables": phme20_tables(phme20) if phme20_present else [],
+        "maintenance": maintenance,
         "timings": timings,
         "total_time": total_time,
         "config_rows": flatten_config(config),

@@ -1,6 +1,7 @@
 """A synthetic study folder in the documented layout, to try the report and to test it.
 
-:func:`write_sample_study` writes ``metrics.json``, ``ranking.json``, ``phme20.json`` and one PNG
+:func:`write_sample_study` writes ``metrics.json``, ``ranking.json``, ``phme20.json``,
+``maintenance.json`` and one PNG
 per :data:`~pcm_phm.report.html.REPORT_FIGURES` entry (plausible, seeded, clearly labelled
 curves — not simulator output). It is also a worked example of the study-folder contract that
 the study orchestrator fills in (``docs/architecture.md``, "Study folder"). ``metrics.json``
@@ -201,17 +202,73 @@ def _draw(key: str, rng: np.random.Generator) -> Figure:
     return fig
 
 
+def sample_maintenance(seed: int = 0) -> dict[str, Any]:
+    """A ``maintenance.json`` (the layout of :mod:`pcm_phm.maintenance.run`): a few policies."""
+    rng = np.random.default_rng(seed + 12)
+
+    def row(name: str, parameter: float | None, cost: float, events: float, used: float) -> dict:
+        c = float(cost * (1 + 0.05 * rng.standard_normal()))
+        return {
+            "name": name, "parameter": parameter,
+            "parameter_unit": {"scheduled": "fh", "condition_based": "-"}.get(name),
+            "selected": name == "condition_based" and parameter == 0.05, "manual": parameter == 500.0,
+            "cost_per_fh": c, "cost_per_fh_ci": [0.9 * c, 1.1 * c],
+            "in_flight_events_per_1e5_fh": events, "in_flight_events_per_1e5_fh_ci": [0.0, 2 * events],
+            "unscheduled_removals_per_1e5_fh": events,
+            "unscheduled_removals_per_1e5_fh_ci": [0.0, 2 * events],
+            "life_used_fraction": used, "life_used_fraction_ci": [used - 0.02, min(used + 0.02, 1.0)],
+            "availability": 1.0 - 1e-6 * events, "availability_ci": None,
+        }  # fmt: skip
+
+    return {
+        "fleet": "evaluation",
+        "feature": "F_co",
+        "policies": [
+            row("scheduled", 500.0, 0.9, 0.0, 0.42),
+            row("indicator", None, 20.0, 75.0, 1.0),
+            row("condition_based", 0.05, 0.39, 0.0, 0.9),
+            row("oracle", None, 1.45, 0.0, 0.999),
+        ],
+        "selection": {"fleet": "development", "scheduled_interval_fh": 500.0, "p": 0.05},
+        "savings": [
+            {
+                "against": "manual interval",
+                "against_parameter_fh": 500.0,
+                "condition_based_p": 0.05,
+                "saving_eur_per_fh": 0.51,
+                "saving_eur_per_fh_ci": [0.47, 0.55],
+                "saving_fraction": 0.57,
+                "saving_fraction_ci": [0.53, 0.61],
+                "in_flight_difference_per_1e5_fh": 0.0,
+                "in_flight_difference_per_1e5_fh_ci": None,
+            },
+        ],  # fmt: skip
+        "weibull": {"alpha_fh": 1350.0, "beta": 4.1, "interval_fh": 381.0},
+        "fleet_spec": {
+            "helicopters": 100,
+            "years": 10.0,
+            "utilisation_fh_per_year": 600.0,
+            "inspection_interval_fh": 100.0,
+            "fh_per_day": 2.0,
+        },  # fmt: skip
+        "margin_fh": 10.0,
+        "intervals": "synthetic sample",
+    }
+
+
 def write_sample_study(
     study_dir: str | os.PathLike[str],
     seed: int = 0,
     *,
     omit_figures: Iterable[str] = (),
     phme20: bool = True,
+    maintenance: bool = True,
 ) -> Path:
     """Write a synthetic study folder at ``study_dir`` (created if needed) and return it.
 
     ``omit_figures``: keys of :data:`REPORT_FIGURES` not to draw (to exercise "missing" notes).
-    ``phme20``: also write ``phme20.json`` and its figure.
+    ``phme20``: also write ``phme20.json`` and its figure; ``maintenance``: ``maintenance.json``
+    and its figure.
     """
     root = Path(study_dir)
     unknown = set(omit_figures) - set(REPORT_FIGURES)
@@ -224,8 +281,12 @@ def write_sample_study(
     write_text_atomic(root / "ranking.json", json.dumps(sample_ranking(seed), indent=2))
     if phme20:
         write_text_atomic(root / "phme20.json", json.dumps(sample_phme20(seed), indent=2))
+    if maintenance:
+        text = json.dumps(sample_maintenance(seed), indent=2)
+        write_text_atomic(root / "maintenance.json", text)
     rng = np.random.default_rng(seed + 3)
     skip = set(omit_figures) | (set() if phme20 else {"phme20"})
+    skip |= set() if maintenance else {"maintenance"}
     for key in STAGE_FIGURES:
         if key not in skip:
             save_png_atomic(_draw(key, rng), root / FIGURES_DIRNAME / REPORT_FIGURES[key], dpi=80)
