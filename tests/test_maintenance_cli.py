@@ -113,3 +113,28 @@ def test_study_stage_and_report_section(quick_study: Path) -> None:
     html = (quick_study / "report.html").read_text()
     assert 'id="maintenance"' in html and "maintenance_risk_cost.png" in html
     assert "chosen on development" in html
+
+
+def test_assess_gives_the_replacement_deadline(tmp_path: Path) -> None:
+    """``replace_before`` = time + the RUL's 5th percentile: P(EoL before it) = 5 %."""
+    import numpy as np
+    import pandas as pd
+
+    from pcm_phm.api.records import REPLACE_RISK
+
+    rng = np.random.default_rng(1)
+    t = np.arange(0.0, 250.05, 0.1)
+    dp = 0.5e5 * np.exp(np.log(10.0) / 250.0 * t) * (1 + 0.02 * rng.standard_normal(t.size))
+    pd.DataFrame({"time_s": t, "dp_kpa": dp / 1e3}).to_csv(tmp_path / "a.csv", index=False)
+    with pytest.warns(UserWarning, match="prior is weak"):
+        res = pcm_phm.assess(
+            [tmp_path / "a.csv"], 500.0, time_col="time_s", dp_unit="kPa", dp_col="dp_kpa",
+            particles=200,
+        )  # fmt: skip
+    df = res.to_pandas()
+    rule = df["replace_before_s"].to_numpy(dtype=float)
+    expected = (df["time_s"] + df["rul_p05_s"]).to_numpy(dtype=float)
+    assert np.array_equal(np.isnan(rule), np.isnan(df["rul_p05_s"].to_numpy(dtype=float)))
+    assert np.allclose(rule[~np.isnan(rule)], expected[~np.isnan(rule)])
+    assert (~np.isnan(rule)).any() and np.isnan(rule[0])  # before detection: no rule
+    assert REPLACE_RISK == 0.05

@@ -31,7 +31,13 @@ def assess_columns(time_unit: str) -> tuple[str, ...]:
     return (
         "run", f"time_{u}", "alarm", "confidence", f"rul_mean_{u}", f"rul_median_{u}",
         f"rul_p05_{u}", f"rul_p95_{u}", "rul_censored_fraction", "rul_capped",
+        f"replace_before_{u}",
     )  # fmt: skip
+
+
+REPLACE_RISK = 0.05
+"""Risk p of the ``replace_before`` decision rule [-]: the 5th percentile of the RUL, the one
+quantile below the median the online Monitor reports (another p needs another quantile there)."""
 
 
 def weak_prior_message(config: Any) -> str:
@@ -62,8 +68,10 @@ class AssessResult:
         ``confidence`` [-], ``rul_mean_<u>``, ``rul_median_<u>``, ``rul_p05_<u>``,
         ``rul_p95_<u>`` (in the time unit ``<u>`` of the files; empty before detection),
         ``rul_censored_fraction`` [-] (share of the RUL distribution beyond the horizon,
-        reported as the horizon) and ``rul_capped`` (the median is at the horizon: the true
-        RUL is at least that).
+        reported as the horizon), ``rul_capped`` (the median is at the horizon: the true
+        RUL is at least that) and ``replace_before_<u>``, the decision rule (issue 12): the
+        latest time at which a replacement keeps the risk of reaching the failure ΔP first at
+        or below p = :data:`REPLACE_RISK`, time + ``rul_p05`` (empty before detection).
     time_unit : str
         Unit of the time columns (the files' own, as stated by the caller).
     detection_time : dict
@@ -247,6 +255,8 @@ def assess(
                     f"rul_p95_{u}": df["rul_p95"],
                     "rul_censored_fraction": censored,
                     "rul_capped": np.nan_to_num(censored, nan=0.0) >= 0.5,
+                    # P(EoL <= replace_before) = REPLACE_RISK: the rule of pcm_phm.maintenance
+                    f"replace_before_{u}": df["time"] + df["rul_p05"],
                 }
             )
         )

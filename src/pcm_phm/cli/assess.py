@@ -2,8 +2,9 @@
 
 One output CSV (``--out``), always with the same columns, times in the input's time unit
 ``U`` (``--time-unit``, default ``s``): ``run, time_U, alarm, confidence, rul_mean_U,
-rul_median_U, rul_p05_U, rul_p95_U, rul_censored_fraction, rul_capped``. RULs are empty
-before detection; ``rul_censored_fraction`` is the share of the RUL distribution beyond the
+rul_median_U, rul_p05_U, rul_p95_U, rul_censored_fraction, rul_capped, replace_before_U``.
+RULs are empty before detection; ``replace_before_U`` is the latest time at which a replacement
+keeps the risk of reaching the failure ΔP first at or below 5 % (time + rul_p05); ``rul_censored_fraction`` is the share of the RUL distribution beyond the
 prognosis horizon (reported as the horizon) and ``rul_capped`` says the median is at the
 horizon (the true RUL is at least that). ``--train`` gives earlier run-to-failure runs to
 learn the prior from; without it the prior is weak, and a warning says what it assumes. Each
@@ -26,7 +27,8 @@ Causal detection and RUL prognosis on recorded runs (CSV or Parquet).
 Output columns (U = --time-unit, the unit of --time-col):
   run, time_U, alarm, confidence, rul_mean_U, rul_median_U, rul_p05_U, rul_p95_U,
   rul_censored_fraction (share of the RUL distribution beyond the horizon, reported as it),
-  rul_capped (the median is at the horizon: the true RUL is at least that).
+  rul_capped (the median is at the horizon: the true RUL is at least that),
+  replace_before_U (latest time at which replacing keeps the risk <= 5 %: time + rul_p05).
 RULs are empty before detection. Without --train the prior is weak (a warning says what it
 assumes). --train takes every file after it up to the next option: put the FILEs to assess
 first, or repeat --train, or end its list with -- after which only FILEs follow."""
