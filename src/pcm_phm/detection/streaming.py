@@ -72,7 +72,6 @@ class StreamingDetector:
         self.latch = bool(self.options["latch"])
         self._values = np.zeros(0)  # trailing values (all, for memory None)
         self._faults = np.zeros(0, dtype=bool)  # trailing fault flags (persistence - 1)
-        self._n_seen = 0
         self._latched = False
 
     @property
@@ -104,5 +103,4 @@ class StreamingDetector:
         self._faults = fbuf[max(fbuf.size - (self.persistence - 1), 0) :]
         if self.persistence <= 1:
             self._faults = np.zeros(0, dtype=bool)
-        self._n_seen += m
         return conf, fault, alarm

@@ -296,7 +296,7 @@ class Monitor:
         """The clock says ``now`` with no new sample: close the blocks that ended by ``now``."""
         start = len(self._rows.time)
         if self._blocks is None and self._pending_t:
-            self._start_blocks(final=True)
+            self._start_blocks()
         if self._blocks is not None:
             self._on_blocks(*self._blocks.advance(float(now)))
         return self._rows.frame(start)
@@ -307,7 +307,7 @@ class Monitor:
             self.prior is not None and self.prior.n_train > 0
         )
 
-    def _start_blocks(self, final: bool = False) -> None:
+    def _start_blocks(self) -> None:
         t = np.asarray(self._pending_t, dtype=float)
         cfg = self.config
         if cfg.block_dt is not None:

@@ -63,6 +63,34 @@ def _yerr(features: Mapping[str, Mapping[str, Any]], key: str) -> list[list[floa
     return [lo_err, hi_err]
 
 
+def _run_paper_panel(
+    ax: Any,
+    features: Mapping[str, Mapping[str, Any]],
+    key: str,
+    paper: list[float],
+    paper_label: str,
+    bound: str,
+) -> list[float]:
+    """Bars of this run's ``key`` [%] (95 % interval as error bars) beside the paper's, with each
+    feature's goal (its ``bound``, "lower" or "upper") as a red line; returns the run's bars."""
+    x = range(len(FEATURES))
+    width = 0.38
+    run = [100.0 * _number(features[f].get(key)) for f in FEATURES]
+    ax.bar(
+        [i - width / 2 for i in x], run, width, yerr=_yerr(features, key), capsize=4,
+        label="this run (95 % interval)", color=_COLOURS["run"],
+    )  # fmt: skip
+    ax.bar([i + width / 2 for i in x], paper, width, label=paper_label, color=_COLOURS["paper"])
+    for i, feature in enumerate(FEATURES):
+        goal = getattr(GOALS[feature][key], bound)
+        if goal is not None:
+            ax.hlines(100.0 * goal, i - 0.45, i + 0.45, colors=_COLOURS["goal"], lw=2)
+    ax.plot([], [], color=_COLOURS["goal"], lw=2, label="goal")
+    ax.set_xticks(list(x), list(FEATURES))
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8)
+    return run
+
+
 def plot_results_vs_paper(
     features: Mapping[str, Mapping[str, Any]], path: str | os.PathLike[str]
 ) -> Path:
@@ -74,63 +102,18 @@ def plot_results_vs_paper(
     """
     fig = Figure(figsize=(9.0, 3.6))
     ax_ra, ax_det = fig.subplots(1, 2)
-    x = range(len(FEATURES))
-    width = 0.38
-    run_ra = [100.0 * _number(features[f].get("ra_mean")) for f in FEATURES]
     paper_ra = [100.0 * float(PAPER_REFERENCE[f]["ra_mean"].value or math.nan) for f in FEATURES]
-    ax_ra.bar(
-        [i - width / 2 for i in x],
-        run_ra,
-        width,
-        yerr=_yerr(features, "ra_mean"),
-        capsize=4,
-        label="this run (95 % interval)",
-        color=_COLOURS["run"],
-    )
-    ax_ra.bar([i + width / 2 for i in x], paper_ra, width, label="paper", color=_COLOURS["paper"])
-    for i, feature in enumerate(FEATURES):
-        lower = GOALS[feature]["ra_mean"].lower
-        if lower is not None:
-            ax_ra.hlines(100.0 * lower, i - 0.45, i + 0.45, colors=_COLOURS["goal"], lw=2)
-    ax_ra.plot([], [], color=_COLOURS["goal"], lw=2, label="goal")
-    ax_ra.set_xticks(list(x), list(FEATURES))
+    _run_paper_panel(ax_ra, features, "ra_mean", paper_ra, "paper", "lower")
     ax_ra.set_ylabel("mean RA [%]")
     ax_ra.set_ylim(0.0, 100.0)
     ax_ra.set_title("Relative accuracy")
-    ax_ra.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8)
-
-    run_det = [100.0 * _number(features[f].get("detection_degradation_median")) for f in FEATURES]
-    paper_det = [
-        100.0 * float(PAPER_REFERENCE[f]["detection_degradation_median"].upper or math.nan)
-        for f in FEATURES
-    ]
-    ax_det.bar(
-        [i - width / 2 for i in x],
-        run_det,
-        width,
-        yerr=_yerr(features, "detection_degradation_median"),
-        capsize=4,
-        label="this run (95 % interval)",
-        color=_COLOURS["run"],
-    )
-    ax_det.bar(
-        [i + width / 2 for i in x],
-        paper_det,
-        width,
-        label="paper (upper bound)",
-        color=_COLOURS["paper"],
-    )
-    for i, feature in enumerate(FEATURES):
-        upper = GOALS[feature]["detection_degradation_median"].upper
-        if upper is not None:
-            ax_det.hlines(100.0 * upper, i - 0.45, i + 0.45, colors=_COLOURS["goal"], lw=2)
-    ax_det.plot([], [], color=_COLOURS["goal"], lw=2, label="goal")
-    ax_det.set_xticks(list(x), list(FEATURES))
+    key = "detection_degradation_median"
+    paper_det = [100.0 * float(PAPER_REFERENCE[f][key].upper or math.nan) for f in FEATURES]
+    run_det = _run_paper_panel(ax_det, features, key, paper_det, "paper (upper bound)", "upper")
     ax_det.set_ylabel("degradation at detection [% of critical]")
     finite = [v for v in run_det + paper_det if math.isfinite(v)]
     ax_det.set_ylim(0.0, max([50.0, *finite]) * 1.15)
     ax_det.set_title("Detection (median)")
-    ax_det.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8)
     for ax in (ax_ra, ax_det):
         ax.grid(axis="y", alpha=0.3)
         ax.set_axisbelow(True)
