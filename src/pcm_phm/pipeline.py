@@ -23,6 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
     from pcm_phm.detection.run import DetectionResult
+    from pcm_phm.pcm.diagnosis import Diagnoser
     from pcm_phm.pcm.prognosis import PrognosisResult
     from pcm_phm.prognosis import MeasurementModel
 
@@ -178,6 +179,11 @@ class Pipeline:
     critical_spread : (float, float)
         Mean and std of a unit's critical degradation (the testing manifest's
         ``critical_degradation``; :func:`pcm_phm.pcm.prognosis.prognose_database`).
+    validator : Diagnoser, optional
+        Sensor validation before use (:meth:`pcm_phm.pcm.diagnosis.Diagnoser.untrusted`): the
+        records the feature must not use (a missing, out-of-range or stuck reading of one of its
+        sensors; a history from the time a fault of one of its sensors is isolated) are kept
+        out of detection and prognosis, like the records outside the temperature window.
     """
 
     STEPS = ("measurement_model", "detection", "prognosis")
@@ -190,6 +196,7 @@ class Pipeline:
         phi_crit: float | None = None,
         config: PipelineConfig = PipelineConfig(),
         critical_spread: tuple[float, float] = (1.0, 0.0),
+        validator: Diagnoser | None = None,
     ) -> None:
         if feature not in fs_features.columns:
             raise InputError(
@@ -202,6 +209,7 @@ class Pipeline:
         self.phi_crit = phi_crit
         self.config = config
         self.critical_spread = (float(critical_spread[0]), float(critical_spread[1]))
+        self.validator = validator
 
     @cached_property
     def measurement_model(self) -> MeasurementModel:
@@ -212,7 +220,11 @@ class Pipeline:
         return fit_measurement_model(self.fs_features, self.feature, self.config.covariates)
 
     def locked_out(self, fleet: pd.DataFrame) -> Any:
-        """Mask of the records outside the oil-temperature window (none without ``t_oil_c``)."""
+        """Mask of the records outside the oil-temperature window (none without ``t_oil_c``)
+        and, with a ``validator``, of the records the feature must not use."""
+        return self._temperature_locked(fleet) | self.untrusted(fleet)
+
+    def _temperature_locked(self, fleet: pd.DataFrame) -> Any:
         import numpy as np
 
         w = self.config.oil_temperature_window_c
@@ -221,29 +233,50 @@ class Pipeline:
         t = fleet["t_oil_c"].to_numpy(dtype=float)
         return ~((t >= float(w[0])) & (t <= float(w[1])))
 
+    def untrusted(self, fleet: pd.DataFrame) -> Any:
+        """Mask of the records the ``validator`` does not trust for this feature (all False
+        without one)."""
+        import numpy as np
+
+        if self.validator is None or not len(fleet):
+            return np.zeros(len(fleet), dtype=bool)
+        return self.validator.untrusted(fleet, self.feature)
+
     def detect(self, fleet: pd.DataFrame) -> DetectionResult:
         """Step ``detection``: the configured detector over every history of ``fleet`` (records
-        inside the oil-temperature window)."""
+        inside the oil-temperature window and trusted by the ``validator``; with a validator,
+        each alarm confirmed by the diagnosis, :meth:`~pcm_phm.pcm.diagnosis.Diagnoser.confirm`)."""
+        return self._detect(fleet[~self.locked_out(fleet)], fleet)
+
+    def _detect(self, kept: pd.DataFrame, fleet: pd.DataFrame) -> DetectionResult:
+        from dataclasses import replace
+
         from pcm_phm.detection import run_detection
 
         c = self.config
-        fleet = fleet[~self.locked_out(fleet)]
-        return run_detection(
-            self.fs_features, fleet, self.feature, c.detector, **dict(c.detector_options)
+        det = run_detection(
+            self.fs_features, kept, self.feature, c.detector, **dict(c.detector_options)
         )
+        if self.validator is None:
+            return det
+        return replace(det, per_history=self.validator.confirm(det.per_history, fleet))
 
     def prognose(
         self, fleet: pd.DataFrame, detection: DetectionResult, progress: bool = False
     ) -> PrognosisResult:
         """Step ``prognosis``: every detected faulty history of ``fleet`` prognosed and scored."""
+        return self._prognose(fleet[~self.locked_out(fleet)], detection, progress)
+
+    def _prognose(
+        self, kept: pd.DataFrame, detection: DetectionResult, progress: bool
+    ) -> PrognosisResult:
         from pcm_phm.pcm.prognosis import detection_times, prognose_database
 
         if not self._has_hazard:
             raise InputError("hazard", None, "the hazard zone on the degradation, for a prognosis")
         c = self.config
-        fleet = fleet[~self.locked_out(fleet)]
         return prognose_database(
-            fleet, self.feature, self.measurement_model, detection_times(detection.per_history),
+            kept, self.feature, self.measurement_model, detection_times(detection.per_history),
             hazard_degradation=self.hazard, phi_crit=self.phi_crit, n_particles=c.particles,
             seed=c.seed, method=c.method, threshold=c.threshold, tune_noise=c.tune_noise,
             critical_spread=self.critical_spread, progress=progress,
@@ -265,10 +298,13 @@ class Pipeline:
             return fn()
 
         run = step if step is not None else plain
-        locked = self.locked_out(fleet)
-        fleet = fleet[~locked]  # gated once here; detect/prognose then keep every record
-        det = run("detection", lambda: self.detect(fleet))
+        untrusted = self.untrusted(fleet)
+        locked = self._temperature_locked(fleet) | untrusted
+        kept = fleet[~locked]  # gated once here
+        det = run("detection", lambda: self._detect(kept, fleet))
         summary = detection_summary(det.per_history, seed=self.config.seed)
-        res = run("prognosis", lambda: self.prognose(fleet, det, progress))
+        res = run("prognosis", lambda: self._prognose(kept, det, progress))
         summary["records_locked_out"] = int(locked.sum())
+        if self.validator is not None:
+            summary["records_untrusted"] = int(untrusted.sum())
         return FleetResult(self.feature, self.measurement_model, det, summary, res, self.hazard)

@@ -9,7 +9,7 @@ from typing import Any
 from pcm_phm.api._common import PathLike
 from pcm_phm.errors import InputError
 
-FAULT_FILES = ("faults.json", "false_alarms.png")
+FAULT_FILES = ("faults.json", "false_alarms.png", "confusion.png")
 
 
 def run_fault_study(
@@ -26,6 +26,8 @@ def run_fault_study(
     quiet: bool = True,
     clogging: bool = False,
     particles: int = 300,
+    filter_histories: int = 8,
+    training_histories: int | None = None,
 ) -> dict[str, Any]:
     """Build a fault database and report each feature's filter false alarms per fault (issue 11).
 
@@ -59,13 +61,25 @@ def run_fault_study(
         (``ra_under_faults``).
     particles : int, default 300
         Particles of the prognosis with ``clogging``.
+    filter_histories : int, default 8
+        Fault-free clogging histories of the diagnosis' filter class, in the training and in
+        the held-out fleet each (0: no diagnosis, no sensor validation).
+    training_histories : int, optional
+        Histories per fault of the training fault database (default ``histories``): other
+        units, operating points and noise (seed ``seed + 1``) and, for the default faults, other
+        severities (:data:`pcm_phm.pcm.fault_study.TRAINING_FAULT_FRACTIONS`). The diagnosis is
+        fitted on it and scored on the held-out ``fault-db/`` once.
 
     Returns
     -------
     dict
         The content of ``faults.json``: ``faults`` (per fault and feature: ``false_alarm_rate``,
         ``false_alarm_rate_ci``, ``false_alarm_rate_upper95``, ``n_alarms``, ``n_histories``,
-        ``n_alarms_before_onset``), ``onset_fh``, ``histories_per_fault``, ``timings_s``.
+        ``n_alarms_before_onset``; with the diagnosis also ``false_alarm_rate_validated`` and
+        its ``_ci``), ``signature_detection`` (per fault: detection by its own residual
+        signature, with its interval), ``isolation`` (accuracy with its interval and the
+        confusion matrix on the held-out fleet), ``diagnoser``, ``onset_fh``,
+        ``histories_per_fault``, ``timings_s``.
 
     Examples
     --------
@@ -74,15 +88,24 @@ def run_fault_study(
     """
     import time
 
+    import pandas as pd
+
     from pcm_phm.campaigns.plans import fault_plan
     from pcm_phm.campaigns.runner import build_database, load_records
     from pcm_phm.features import FeatureModel
     from pcm_phm.features.model import with_features
     from pcm_phm.io import json_safe, write_json_atomic
+    from pcm_phm.pcm.diagnosis import Diagnoser
     from pcm_phm.pcm.fault_study import (
+        TRAINING_FAULT_FRACTIONS,
+        TRAINING_SENSOR_FRACTIONS,
         default_faults,
+        diagnosis_frame,
         false_alarm_table,
+        isolation_summary,
+        plot_confusion,
         plot_false_alarms,
+        signature_table,
         table_to_json,
     )
 
@@ -94,6 +117,15 @@ def run_fault_study(
         raise InputError(
             "out_dir", str(out), f"a folder without {old[0].name} (overwrite=True replaces it)"
         )
+    if (
+        isinstance(filter_histories, bool)
+        or not isinstance(filter_histories, int)
+        or (filter_histories < 0)
+    ):
+        raise InputError("filter_histories", filter_histories, "an integer >= 0")
+    n_train = histories if training_histories is None else training_histories
+    if isinstance(n_train, bool) or not isinstance(n_train, int) or n_train < 1:
+        raise InputError("training_histories", training_histories, "an integer >= 1")
     specs = list(faults) if faults else default_faults()
     plan = fault_plan(specs, histories, seed)
     t0 = time.perf_counter()
@@ -102,31 +134,73 @@ def run_fault_study(
     t_build = time.perf_counter() - t0
     fm = FeatureModel.fit(fs)
     fs_feat, fault_feat = with_features(fs, fm), with_features(load_records(out / "fault-db"), fm)
-    table = false_alarm_table(
-        fs_feat, fault_feat, features, float(plan.config["onset_fh"]), detector
-    )
+    onset = float(plan.config["onset_fh"])
+    timings: dict[str, float] = {"fault_database": round(t_build, 3)}
+    diagnoser, signature, isolation = None, None, None
+    if filter_histories:
+        t1 = time.perf_counter()
+        # Training fleet: other units (seed + 1) and, for the default faults, other severities;
+        # the held-out fault-db/ and filter-db/ are read once, for the reported figures.
+        train_specs = (
+            list(faults) if faults else default_faults(TRAINING_FAULT_FRACTIONS,
+                                                       TRAINING_SENSOR_FRACTIONS)
+        )  # fmt: skip
+        builds = {
+            "fault-db-training": fault_plan(train_specs, n_train, seed + 1),
+            "filter-db-training": fault_plan([], filter_histories, seed + 1, clogging=True),
+            "filter-db": fault_plan([], filter_histories, seed, clogging=True),
+        }
+        for name, p in builds.items():
+            build_database(p, out / name, workers=workers, quiet=quiet)
+        timings["diagnosis_databases"] = round(time.perf_counter() - t1, 3)
+        t2 = time.perf_counter()
+        diagnoser = Diagnoser.fit(
+            fs, [(load_records(out / "fault-db-training"), False),
+                 (load_records(out / "filter-db-training"), True)],
+        )  # fmt: skip
+        filt = with_features(load_records(out / "filter-db"), fm)
+        diag = pd.concat(
+            [diagnosis_frame(diagnoser, fault_feat, False, onset),
+             diagnosis_frame(diagnoser, filt, True, onset)], ignore_index=True,
+        )  # fmt: skip
+        signature = signature_table(diag)
+        isolation = isolation_summary(diag, diagnoser.components)
+        fd = diag[diag["fault"] == "clogging"]
+        isolation["filter_histories"] = {
+            "n": int(len(fd)), "detected": int(fd["detected"].sum()),
+            "isolated_filter": int((fd["detected"] & (fd["component"] == "filter")).sum()),
+            "untrusted": {f: int(filt.loc[diagnoser.untrusted(filt, f), "history_id"].nunique())
+                          for f in features},
+        }  # fmt: skip
+        timings["diagnosis"] = round(time.perf_counter() - t2, 3)
+    t3 = time.perf_counter()
+    table = false_alarm_table(fs_feat, fault_feat, features, onset, detector, diagnoser)
+    timings["false_alarms"] = round(time.perf_counter() - t3, 3)
     meta: dict[str, Any] = {
-        "onset_fh": float(plan.config["onset_fh"]),
+        "onset_fh": onset,
         "histories_per_fault": int(plan.config["histories_per_fault"]),
         "history_fh": float(plan.config["healthy_max_fh"]),
         "detector": detector,
-        "timings_s": {
-            "fault_database": round(t_build, 3),
-            "false_alarms": round(time.perf_counter() - t0 - t_build, 3),
-        },  # fmt: skip
+        "timings_s": timings,
     }
+    if diagnoser is not None:
+        meta["diagnoser"] = {**diagnoser.to_json(), "training_histories_per_fault": n_train,
+                             "filter_histories": filter_histories,
+                             "training_seed": seed + 1}  # fmt: skip
     ra = None
     if clogging:
         from pcm_phm.pcm.fault_study import ra_change_table
 
-        t1 = time.perf_counter()
+        t4 = time.perf_counter()
         cplan = fault_plan(specs, histories, seed, clogging=True)
         build_database(cplan, out / "fault-db-clogging", workers=workers, quiet=quiet)
         clog_feat = with_features(load_records(out / "fault-db-clogging"), fm)
         ra = ra_change_table(fs_feat, clog_feat, features, cplan.extra_manifest, particles, seed,
-                             detector)  # fmt: skip
-        meta["timings_s"]["ra_under_faults"] = round(time.perf_counter() - t1, 3)
-    payload = json_safe(table_to_json(table, meta, ra))
+                             detector, diagnoser)  # fmt: skip
+        timings["ra_under_faults"] = round(time.perf_counter() - t4, 3)
+    payload = json_safe(table_to_json(table, meta, ra, signature, isolation))
     write_json_atomic(out / "faults.json", payload)
     plot_false_alarms(table, out / "false_alarms.png")
+    if isolation is not None and isolation["n"]:
+        plot_confusion(isolation, out / "confusion.png")
     return dict(payload)

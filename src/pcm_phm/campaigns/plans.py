@@ -348,14 +348,19 @@ def fault_plan(
     fault present from ``onset_fh`` on: of a healthy filter (no clogging, ``healthy_max_fh``
     long), or with ``clogging`` run-to-failure histories as in the testing database (the RUL
     accuracy under each fault). Same engine and records as the testing database, plus ``fault``,
-    ``fault_applied`` and ``fault_active``."""
+    ``fault_applied`` and ``fault_active``. With ``clogging`` an empty ``faults`` gives the
+    fault-free clogging histories alone (the diagnosis' filter class)."""
     from pcm_phm.physics.faults import resolve_faults
 
     cfg = _section_config(
         "fault", FAULT_DEFAULTS, config, seed, histories_per_fault=(histories_per_fault, 1)
     )
-    if not isinstance(faults, list) or not faults:
-        raise InputError("faults", faults, "a non-empty list of KIND[:WHERE]:SEVERITY")
+    if not isinstance(faults, list) or not (faults or clogging):
+        raise InputError(
+            "faults", faults,
+            "a non-empty list of KIND[:WHERE]:SEVERITY (empty only with clogging: the "
+            "fault-free clogging histories)",
+        )  # fmt: skip
     params = default_params()
     specs = list(dict.fromkeys(str(resolve_faults([f], params)[0]) for f in faults))
     if not (0.0 <= float(cfg["onset_fh"]) < float(cfg["healthy_max_fh"])):

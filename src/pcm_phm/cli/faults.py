@@ -1,6 +1,7 @@
-"""``pcm-phm faults``: filter false alarms under faults of the users, pump and sensors (issue 11);
-:func:`pcm_phm.api.run_fault_study`. Writes ``OUT/fault-db/``, ``OUT/faults.json`` and
-``OUT/false_alarms.png``."""
+"""``pcm-phm faults``: filter false alarms under faults of the users, pump and sensors, their
+diagnosis and sensor validation (issue 11); :func:`pcm_phm.api.run_fault_study`. Writes
+``OUT/fault-db/`` (held-out), ``OUT/fault-db-training/``, ``OUT/filter-db[-training]/``,
+``OUT/faults.json``, ``OUT/false_alarms.png`` and ``OUT/confusion.png``."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from pcm_phm.cli._util import add_command, add_overwrite, int_at_least, seed_arg
 def register(subparsers: Any) -> None:
     """Add the ``faults`` sub-command."""
     p = add_command(
-        subparsers, "faults", "filter false alarms of healthy filters under other faults",
+        subparsers, "faults",
+        "filter false alarms under other faults, fault isolation and sensor validation",
         "pcm-phm faults --fs-db study-output/fs-db --out faults\n"
         "pcm-phm faults --fs-db fs-db --out faults --fault actuator_leak:mra1:1e-12 --histories 2",
     )  # fmt: skip
@@ -35,6 +37,15 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--particles", type=int_at_least(10), default=300, help="particles (with --clogging)"
     )
+    p.add_argument(
+        "--filter-histories", type=int_at_least(0), default=8, metavar="N",
+        help="clogging histories of the diagnosis' filter class, training and held-out each "
+        "(0: no diagnosis)",
+    )  # fmt: skip
+    p.add_argument(
+        "--training-histories", type=int_at_least(1), default=None, metavar="N",
+        help="histories per fault of the training fault database (default: --histories)",
+    )  # fmt: skip
     add_overwrite(p, "an earlier faults.json and figure in --out")
     p.set_defaults(func=run, field_flags={"out_dir": "--out", "faults": "--fault"})
 
@@ -46,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     res = run_fault_study(
         args.fs_db, args.out, args.fault, histories=args.histories, seed=args.seed,
         workers=args.workers, overwrite=args.overwrite, clogging=args.clogging,
-        particles=args.particles,
+        particles=args.particles, filter_histories=args.filter_histories,
+        training_histories=args.training_histories,
     )  # fmt: skip
     worst = max(
         ((f, feat, v["n_alarms"], v["n_histories"]) for f, d in res["faults"].items()
@@ -56,4 +68,8 @@ def run(args: argparse.Namespace) -> int:
         f"faults: {len(res['faults'])} faults x {res['histories_per_fault']} histories; most "
         f"alarms: {worst[1]} under {worst[0]} ({worst[2]}/{worst[3]}) -> {args.out}/faults.json"
     )
+    iso = res.get("isolation")
+    if iso and iso.get("accuracy") is not None:
+        lo, hi = iso["accuracy_ci"]
+        print(f"isolation: {iso['accuracy']:.1%} [{lo:.1%}, {hi:.1%}] of {iso['n']} detected faults")
     return 0

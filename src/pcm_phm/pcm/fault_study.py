@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -25,6 +25,9 @@ import pandas as pd
 from pcm_phm.errors import InputError
 from pcm_phm.evaluation.intervals import clopper_pearson, clopper_pearson_upper
 from pcm_phm.io import save_figure_atomic
+
+if TYPE_CHECKING:  # pragma: no cover
+    from pcm_phm.pcm.diagnosis import Diagnoser
 
 DEFAULT_FAULT_FRACTIONS = (0.5, 1.0)
 """Severities as fractions of each fault's upper range (where it would need maintenance itself)."""
@@ -43,12 +46,24 @@ DEFAULT_SENSOR_FAULTS = (
     ("sensor_gain:dp_hp_filter", 1.0),
     ("sensor_bias:dp_orifice", -1.0),
     ("sensor_gain:lvdt_mra1", -1.0),
+    ("sensor_drift:dp_hp_filter", 1.0),
+    ("sensor_stuck:dp_hp_filter", 1.0),
+    ("sensor_spikes:dp_hp_filter", 1.0),
+    ("sensor_dropout:dp_orifice", 1.0),
 )
 """Sensor faults of the features' sensors, with the sign that moves each feature towards clogging
-(a higher filter ΔP, a lower orifice ΔP or LVDT speed reads as a more clogged filter)."""
+(a higher filter ΔP, a lower orifice ΔP or LVDT speed reads as a more clogged filter): bias,
+gain, drift, stuck-at (a high reading: 5 and 20 % of the range), spikes and dropout."""
 DEFAULT_SENSOR_FRACTIONS = (0.05, 0.2)
 """Sensor-fault severities as fractions of the range (±0.1 span for a bias: 5 and 20 kPa on a 10 bar
 ΔP sensor, against a clean filter's ≈ 10–50 kPa)."""
+
+
+TRAINING_FAULT_FRACTIONS = (0.3, 0.6, 1.0)
+"""Severities of the training fault database (the held-out one has :data:`DEFAULT_FAULT_FRACTIONS`:
+the classifier is scored on severities it was not fitted on, except the range's end)."""
+TRAINING_SENSOR_FRACTIONS = (0.03, 0.1, 0.3, 1.0)
+"""Sensor-fault severities of the training fault database (against :data:`DEFAULT_SENSOR_FRACTIONS`)."""
 
 
 def default_faults(
@@ -80,36 +95,145 @@ def false_alarm_table(
     features: Sequence[str],
     onset_fh: float,
     detector: str = "ninety_ninety",
+    validator: Diagnoser | None = None,
 ) -> pd.DataFrame:
     """One row per feature and fault: ``n_histories``, ``n_alarms`` (alarms at or after the
     onset), ``false_alarm_rate`` with ``_lo``/``_hi`` (Clopper–Pearson 95 %) and ``_upper95``,
-    ``n_alarms_before_onset`` (the fault-free part of the history)."""
+    ``n_alarms_before_onset`` (the fault-free part of the history). With a ``validator``
+    (sensor validation before use, :meth:`Diagnoser.untrusted`), also
+    ``false_alarm_rate_validated`` with ``_lo``/``_hi`` and ``n_alarms_validated``: the alarms
+    left when the records the feature must not use are kept out."""
     from pcm_phm.pipeline import Pipeline, PipelineConfig
 
     if "fault" not in fault_features.columns:
         raise InputError("fault_features", "no 'fault' column", "a fault database's records")
     faults = fault_features.groupby("history_id")["fault"].first()
+    config = PipelineConfig(detector=detector)
+
+    def alarm_times(pipe: Pipeline, records: pd.DataFrame) -> np.ndarray:
+        per = pipe.detect(records).per_history.set_index("history_id")
+        return np.asarray(per["detection_time_fh"].reindex(faults.index).to_numpy(float))
+
     rows = []
     for feat in features:
-        det = Pipeline(fs_features, feat, config=PipelineConfig(detector=detector)).detect(
-            fault_features
-        )
-        per = det.per_history.set_index("history_id")
-        t = per["detection_time_fh"].reindex(faults.index).to_numpy(float)
+        t = alarm_times(Pipeline(fs_features, feat, config=config), fault_features)
+        t_val = None
+        if validator is not None:
+            t_val = alarm_times(
+                Pipeline(fs_features, feat, config=config, validator=validator), fault_features
+            )
         for spec, ids in faults.groupby(faults).groups.items():
             sel = faults.index.isin(ids)
             after = int(np.sum(np.isfinite(t[sel]) & (t[sel] >= onset_fh)))
             before = int(np.sum(np.isfinite(t[sel]) & (t[sel] < onset_fh)))
             n = int(sel.sum())
             lo, hi = clopper_pearson(after, n)
-            rows.append({
+            row = {
                 "feature": feat, "fault": str(spec), "n_histories": n, "n_alarms": after,
                 "false_alarm_rate": after / n, "false_alarm_rate_lo": lo,
                 "false_alarm_rate_hi": hi,
                 "false_alarm_rate_upper95": clopper_pearson_upper(after, n),
                 "n_alarms_before_onset": before,
-            })  # fmt: skip
+            }  # fmt: skip
+            if t_val is not None:
+                k = int(np.sum(np.isfinite(t_val[sel]) & (t_val[sel] >= onset_fh)))
+                vlo, vhi = clopper_pearson(k, n)
+                row.update(n_alarms_validated=k, false_alarm_rate_validated=k / n,
+                           false_alarm_rate_validated_lo=vlo,
+                           false_alarm_rate_validated_hi=vhi)  # fmt: skip
+            rows.append(row)
     return pd.DataFrame(rows)
+
+
+def diagnosis_frame(
+    diagnoser: Diagnoser, records: pd.DataFrame, clogging: bool, onset_fh: float
+) -> pd.DataFrame:
+    """:meth:`Diagnoser.diagnose` of ``records`` (a fault database) with each history's
+    ``fault``, its true ``truth`` component (:func:`component_of`; clogging histories without
+    another fault are ``"filter"``) and ``detected`` (abnormal at or after ``onset_fh``; for
+    clogging histories, from the start)."""
+    from pcm_phm.pcm.diagnosis import component_of
+
+    d = diagnoser.diagnose(records)
+    fault = records.groupby("history_id")["fault"].first()
+    d["fault"] = fault.reindex(d["history_id"]).astype(str).to_numpy()
+    if clogging:  # the filter class: "clogging" (with another fault: "clogging+<fault>")
+        d["fault"] = ["clogging" if f == "none" else f"clogging+{f}" for f in d["fault"]]
+    d["truth"] = [component_of(f.removeprefix("clogging+").replace("clogging", "none"), clogging)
+                  for f in d["fault"]]  # fmt: skip
+    t = d["detection_time_fh"].to_numpy(float)
+    d["detected"] = np.isfinite(t) & ((t >= onset_fh) | clogging)
+    return d
+
+
+def signature_table(diag: pd.DataFrame) -> pd.DataFrame:
+    """Per fault of :func:`diagnosis_frame` rows: ``component`` (the truth),
+    ``n_histories``, ``n_detected`` (abnormal by the residual signatures), ``detection_rate``
+    with ``_lo``/``_hi`` (Clopper–Pearson 95 %) and ``n_isolated_correctly``."""
+    rows = []
+    for spec, g in diag.groupby("fault", sort=True):
+        n, k = len(g), int(g["detected"].sum())
+        ok = int((g["detected"] & (g["component"] == g["truth"])).sum())
+        lo, hi = clopper_pearson(k, n)
+        rows.append({
+            "fault": str(spec), "component": str(g["truth"].iloc[0]), "n_histories": n,
+            "n_detected": k, "detection_rate": k / n, "detection_rate_lo": lo,
+            "detection_rate_hi": hi, "n_isolated_correctly": ok,
+        })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def isolation_summary(diag: pd.DataFrame, classes: Sequence[str]) -> dict[str, Any]:
+    """Isolation on the detected faulty histories of :func:`diagnosis_frame` rows (truth not
+    ``"healthy"``): ``accuracy`` with its Clopper–Pearson 95 % ``accuracy_ci``, ``n``,
+    ``classes`` and ``confusion`` (true component -> isolated component -> count); and the
+    fault-free healthy histories wrongly found abnormal (``false_abnormal``)."""
+    d = diag[diag["detected"] & (diag["truth"] != "healthy")]
+    n, k = len(d), int((d["component"] == d["truth"]).sum())
+    confusion: dict[str, dict[str, int]] = {}
+    for tc, pc in zip(d["truth"].astype(str), d["component"].astype(str), strict=True):
+        row = confusion.setdefault(tc, {})
+        row[pc] = row.get(pc, 0) + 1
+    none = diag[diag["fault"] == "none"]
+    none = none[none["truth"] == "healthy"]
+    k0 = int(none["detected"].sum())
+    return {
+        "accuracy": k / n if n else None, "accuracy_ci": list(clopper_pearson(k, n)) if n else None,
+        "n": n, "n_correct": k, "classes": list(classes), "confusion": confusion,
+        "false_abnormal": {"n": len(none), "detected": k0,
+                           "rate_ci": list(clopper_pearson(k0, len(none))) if len(none) else None},
+    }  # fmt: skip
+
+
+def plot_confusion(summary: dict[str, Any], path: str | os.PathLike[str]) -> Path:
+    """The isolation confusion matrix (true component × isolated component, row-normalised
+    colours, counts written) as a PNG, atomically."""
+    from matplotlib.figure import Figure
+
+    conf = summary["confusion"]
+    truths = sorted(conf)
+    preds = list(dict.fromkeys([*summary["classes"], *(p for r in conf.values() for p in r)]))
+    m = np.array([[conf[t].get(p, 0) for p in preds] for t in truths], dtype=float)
+    frac = m / np.maximum(m.sum(axis=1, keepdims=True), 1.0)
+    fig = Figure(figsize=(2.5 + 0.75 * len(preds), 1.6 + 0.42 * len(truths)), layout="constrained")
+    ax = fig.subplots()
+    im = ax.imshow(frac, vmin=0.0, vmax=1.0, cmap="Blues", aspect="auto")
+    for i in range(len(truths)):
+        for j in range(len(preds)):
+            if m[i, j]:
+                ax.text(j, i, f"{m[i, j]:.0f}", ha="center", va="center",
+                        color="white" if frac[i, j] > 0.6 else "black")  # fmt: skip
+    ax.set_xticks(range(len(preds)), preds, rotation=35, ha="right", fontsize=8)
+    ax.set_yticks(range(len(truths)), truths, fontsize=8)
+    ax.set_xlabel("isolated component")
+    ax.set_ylabel("true component")
+    acc, ci = summary.get("accuracy"), summary.get("accuracy_ci")
+    title = "isolation on the held-out fault fleet"
+    if acc is not None and ci is not None:
+        title += f": {acc:.1%} [{ci[0]:.1%}, {ci[1]:.1%}] of {summary['n']}"
+    ax.set_title(title, fontsize=9)
+    fig.colorbar(im, ax=ax, label="share of the true component [-]")
+    return save_figure_atomic(fig, path)
 
 
 def plot_false_alarms(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
@@ -138,10 +262,17 @@ def plot_false_alarms(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path
 
 
 def table_to_json(
-    table: pd.DataFrame, meta: dict[str, Any], ra: pd.DataFrame | None = None
+    table: pd.DataFrame,
+    meta: dict[str, Any],
+    ra: pd.DataFrame | None = None,
+    signature: pd.DataFrame | None = None,
+    isolation: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """``faults.json``: per fault the false-alarm rate of each feature with its interval, and with
-    ``ra`` (:func:`ra_change_table`) the RUL accuracy and its change under each fault."""
+    """``faults.json``: per fault the false-alarm rate of each feature with its interval (and
+    with sensor validation), with ``ra`` (:func:`ra_change_table`) the RUL accuracy and its
+    change under each fault, with ``signature`` (:func:`signature_table`) the detection of each
+    fault by its own signature and with ``isolation`` (:func:`isolation_summary`) the
+    confusion matrix."""
     per: dict[str, Any] = {}
     for r in table.to_dict(orient="records"):
         per.setdefault(r["fault"], {})[r["feature"]] = {
@@ -151,7 +282,29 @@ def table_to_json(
             "n_alarms": r["n_alarms"], "n_histories": r["n_histories"],
             "n_alarms_before_onset": r["n_alarms_before_onset"],
         }  # fmt: skip
+        if (
+            "false_alarm_rate_validated" in r
+            and r["false_alarm_rate_validated"] == r["false_alarm_rate_validated"]
+        ):
+            per[r["fault"]][r["feature"]].update(
+                false_alarm_rate_validated=r["false_alarm_rate_validated"],
+                false_alarm_rate_validated_ci=[r["false_alarm_rate_validated_lo"],
+                                               r["false_alarm_rate_validated_hi"]],
+                n_alarms_validated=r["n_alarms_validated"],
+            )  # fmt: skip
     out: dict[str, Any] = {**meta, "faults": per}
+    if signature is not None:
+        out["signature_detection"] = {
+            r["fault"]: {
+                "component": r["component"], "detection_rate": r["detection_rate"],
+                "detection_rate_ci": [r["detection_rate_lo"], r["detection_rate_hi"]],
+                "n_detected": r["n_detected"], "n_histories": r["n_histories"],
+                "n_isolated_correctly": r["n_isolated_correctly"],
+            }
+            for r in signature.to_dict(orient="records")
+        }  # fmt: skip
+    if isolation is not None:
+        out["isolation"] = isolation
     if ra is not None:
         ra_per: dict[str, Any] = {}
         for r in ra.to_dict(orient="records"):
@@ -171,13 +324,14 @@ def ra_change_table(
     particles: int = 300,  # as the sensor study: MC noise of RA ≈ 0.005, below its interval
     seed: int = 0,
     detector: str = "ninety_ninety",
+    validator: Diagnoser | None = None,
 ) -> pd.DataFrame:
     """RUL accuracy of the filter when another fault co-occurs: the chain (:class:`Pipeline`)
     on the run-to-failure histories of each fault of a ``clogging`` fault database. One row per
     feature and fault: ``ra_mean`` with its 95 % interval, ``ra_change`` (against the fault-free
     ``"none"`` histories of the same database), ``coverage_90``, ``detection_degradation_median``
     and ``n_histories``. ``manifest`` is the fault database's (hazard zone, critical occlusion and
-    its spread over units)."""
+    its spread over units). With a ``validator`` the chain validates the sensors before use."""
     from pcm_phm.pcm.prognosis import critical_spread
     from pcm_phm.pipeline import Pipeline, PipelineConfig
 
@@ -186,7 +340,7 @@ def ra_change_table(
     rows = []
     for feat in features:
         pipe = Pipeline(fs_features, feat, hazard, float(manifest["phi_crit"]), config,
-                        critical_spread(manifest))  # fmt: skip
+                        critical_spread(manifest), validator)  # fmt: skip
         for spec, g in fault_features.groupby("fault", sort=True):
             m = pipe.run(g).summary()
             rows.append({

@@ -1,0 +1,615 @@
+"""Fault detection, isolation and sensor validation from the PCM's own redundancy (issue 11).
+
+A filter alarm alone cannot tell clogging from a leaking servovalve, a worn pump or a drifting
+sensor. The PCM measures the same flow twice (the orifice's virtual flow sensor ``Q_co`` and the
+LVDT-derived actuator flow ``Q_lvdt``), the filter ΔP that this flow makes, the supply pressure
+and the oil temperature. Three analytical-redundancy residuals per record compare each reading
+with what a healthy PCM would show at that record's operating condition
+(:class:`ResidualModel`, least squares on the feature-selection database's new filters, one
+intercept per flight condition):
+
+=====================  =====================================================================  ====
+residual               healthy model                                                          unit
+=====================  =====================================================================  ====
+``r_filter``           ``log dP_f - (c_k + a log mu_th + b log Q_co)``: the filter's            -
+                       resistance at the record's flow and temperature (clogging raises it)
+``r_flow``             ``Q_co - (c_k + a Q_lvdt + b p_s/mu_th)``: the flow the LVDTs and the     m^3/s
+                       users' healthy laminar leakage do not explain (servovalve/relief leaks)
+``r_supply``           ``p_s - (c_k + a Q_co + b T)``: the compensator's regulated pressure     Pa
+                       at this flow (pump wear and compensator drift)
+=====================  =====================================================================  ====
+
+A unit is compared with itself: at each snapshot time ``t`` of a history, six **signatures**
+(:data:`SIGNATURES`) are the changes of the residuals and of two of their regressions over the
+records of ``(t - window_fh, t]`` against the history's reference (its first ``reference_fh``):
+``d_filter``, ``d_flow``, ``d_supply``; ``d_filter_slope``, the change of the slope of
+``r_filter`` against ``log(mu_th Q_co)`` (a ΔP-sensor bias adds a constant, which is large at
+low flow: a negative slope; clogging and a gain error do not); ``d_flow_viscosity``, the change
+of the slope of ``r_flow`` against ``p_s/mu_th`` over every record since the reference (a
+servovalve's laminar leak grows as the oil thins, a relief-seat orifice leak hardly does; the
+longer span gives the temperature spread this needs); and ``d_filter_jump``, the change of ``r_filter``
+against the window just before (a sensor fault is a step, clogging a trend). Nothing at ``t``
+reads a record after ``t``.
+
+Each signature is scaled by its spread on fault-free training histories. **Detection**: the
+largest scaled signature above :data:`DETECTION_Z` at :data:`PERSISTENCE` consecutive snapshots.
+**Isolation**: a Gaussian classifier on the direction of the scaled signature vector (its unit
+vector: the severity changes the length, the component the direction), one mean and one shrunk
+covariance per component, fitted on a training fault database and scored on a held-out one
+(other units, operating points, noise and severities). Components (:func:`component_of`) are
+what a maintainer replaces: ``filter``, ``actuator`` (a servovalve/piston leak; the four
+actuators share the supply and return lines and no per-actuator pressure is measured, so which
+one is an ambiguity group), ``relief_valve``, ``pump`` (case leakage or compensator drift) and
+each sensor.
+
+**Sensor validation** (:meth:`Diagnoser.untrusted`): a record whose sensor reading is missing,
+outside the sensor's calibrated range or stuck (the same value over :data:`STUCK_RECORDS`
+records), and every record of a history from the time a sensor fault is isolated on, is not used
+by a feature that reads that sensor (:data:`FEATURE_SENSORS`): a faulty sensor gives no filter
+alarm and no RUL instead of a wrong one (:class:`pcm_phm.pipeline.Pipeline` ``validator``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pcm_phm.errors import InputError
+from pcm_phm.physics.fluid import theoretical_viscosity_pa_s
+
+SIGNATURES = (
+    "d_filter",
+    "d_flow",
+    "d_supply",
+    "d_filter_slope",
+    "d_flow_viscosity",
+    "d_filter_jump",
+)
+REFERENCE_FH = 100.0
+"""A history's own reference: its first 100 fh (the fault database's onset is at 100 fh, after
+it; in service, the first 100 fh after a filter change or a repair)."""
+WINDOW_FH = 50.0
+"""Trailing window of a signature: 5 snapshots of 2 records at the databases' 10 fh step
+(chosen on the training fault database: 30 fh left the slopes too noisy, 100 fh delayed
+detection by as much)."""
+DETECTION_Z = 6.0
+"""Detection threshold on the largest scaled signature (chosen on the training fault database:
+no fault-free training history exceeds it twice in a row)."""
+PERSISTENCE = 2
+"""Consecutive snapshots above :data:`DETECTION_Z` that confirm a detection."""
+STUCK_RECORDS = 4
+"""A sensor reading repeated exactly over this many records is stuck (2 snapshots: the window
+mean of a live sensor with its noise never repeats to the last digit)."""
+SHRINKAGE = 0.2
+"""Covariance shrinkage of the classifier towards its diagonal (a few dozen samples per class in
+six dimensions)."""
+RIDGE = 1.0e-4
+"""Added to the classifier's covariance diagonal (a unit-vector component std of 0.01: below the
+0.03-0.04 between the laminar and the orifice leak's viscosity share, chosen on training)."""
+
+SENSOR_COLUMNS = {
+    "dp_hp_filter": ("dp_hp_filter_pa",),
+    "dp_orifice": ("dp_orifice_pa", "q_orifice_m3s"),
+    "oil_temperature": ("t_oil_c",),
+    "supply_pressure": ("p_supply_pa",),
+    "lvdt": ("q_actuators_lvdt_m3s",),
+}
+"""Sensor -> the record columns it feeds (the LVDTs reach the records through their flow)."""
+FEATURE_SENSORS = {
+    "F_co": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
+    "F_AS": ("dp_hp_filter", "lvdt", "oil_temperature"),
+    "F_AS_leak": ("dp_hp_filter", "lvdt", "oil_temperature", "supply_pressure"),
+    "dp_raw": ("dp_hp_filter",),
+    "dp_over_q": ("dp_hp_filter", "dp_orifice"),
+    "resistance_co": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
+    "dp_corrected": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
+}
+"""Feature -> the sensors it reads (:mod:`pcm_phm.features.definitions`)."""
+_RANGE_SPEC = {  # record column -> params.toml sensor whose calibrated range bounds it
+    "dp_hp_filter_pa": "dp_hp_filter",
+    "dp_orifice_pa": "dp_orifice",
+    "p_supply_pa": "supply_pressure",
+    "t_oil_c": "oil_temperature",
+}
+_NEEDED = ("dp_hp_filter_pa", "q_orifice_m3s", "q_actuators_lvdt_m3s", "p_supply_pa", "t_oil_c")
+
+
+def component_of(fault: str, clogging: bool = False) -> str:
+    """The component a maintainer replaces for ``fault`` (``KIND[:WHERE]:SEVERITY`` or
+    ``"none"``): ``"filter"`` for a clogging history without another fault, ``"healthy"`` for
+    neither, ``"sensor:<place>"`` (all LVDTs are ``"sensor:lvdt"``), else the kind's component
+    (:data:`pcm_phm.physics.faults.FAULT_KINDS`)."""
+    from pcm_phm.physics.faults import FAULT_KINDS
+
+    if fault == "none":
+        return "filter" if clogging else "healthy"
+    kind, _, rest = fault.partition(":")
+    if kind not in FAULT_KINDS:
+        raise InputError(
+            "fault", fault, f"'none' or KIND[:WHERE]:SEVERITY of {sorted(FAULT_KINDS)}"
+        )
+    if kind.startswith("sensor_"):
+        place = rest.partition(":")[0]
+        return "sensor:lvdt" if place.startswith("lvdt_") else f"sensor:{place}"
+    comp = FAULT_KINDS[kind].component
+    return "pump" if comp == "pump" else comp
+
+
+def _mode(fault: str, clogging: bool) -> str:
+    """``component/kind``: the classifier's class (one Gaussian per fault kind of a component:
+    a ΔP sensor's bias, gain and drift have different signatures)."""
+    kind = "clogging" if fault == "none" else fault.partition(":")[0]
+    return f"{component_of(fault, clogging)}/{kind}"
+
+
+def _features_of(df: pd.DataFrame, conditions: Sequence[str]) -> dict[str, np.ndarray]:
+    missing = [c for c in (*_NEEDED, "condition") if c not in df.columns]
+    if missing:
+        raise InputError("records", missing, f"records with the columns {[*_NEEDED, 'condition']}")
+    cond = df["condition"].astype(str).to_numpy()
+    unknown = sorted(set(cond) - set(conditions))
+    if unknown:
+        raise InputError(
+            "condition", unknown[0], f"a flight condition of the residual model, {list(conditions)}"
+        )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu = theoretical_viscosity_pa_s(df["t_oil_c"].to_numpy(float))
+        dp = df["dp_hp_filter_pa"].to_numpy(float)
+        q = df["q_orifice_m3s"].to_numpy(float)
+        dp, q = np.where(dp > 0, dp, np.nan), np.where(q > 0, q, np.nan)
+        onehot = np.stack([cond == c for c in conditions], axis=1).astype(float)
+        return {
+            "onehot": onehot,
+            "log_dp": np.log(dp),
+            "log_mu": np.log(mu),
+            "log_q": np.log(q),
+            "log_muq": np.log(mu * q),
+            "q": q,
+            "q_lvdt": df["q_actuators_lvdt_m3s"].to_numpy(float),
+            "ps_over_mu": df["p_supply_pa"].to_numpy(float) / mu,
+            "p_s": df["p_supply_pa"].to_numpy(float),
+            "t": df["t_oil_c"].to_numpy(float),
+        }
+
+
+# Column scales of the least-squares designs (their columns differ by 20 orders of magnitude).
+_Q_SCALE, _PS_MU_SCALE, _T_SCALE = 1.0e-4, 1.0e9, 100.0
+
+
+def _designs(f: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    oh = f["onehot"]
+    x_filter = np.c_[oh, f["log_mu"], f["log_q"]]
+    x_flow = np.c_[oh, f["q_lvdt"] / _Q_SCALE, f["ps_over_mu"] / _PS_MU_SCALE]
+    x_supply = np.c_[oh, f["q"] / _Q_SCALE, f["t"] / _T_SCALE]
+    return x_filter, x_flow, x_supply
+
+
+def _lstsq(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    ok = np.isfinite(y) & np.all(np.isfinite(x), axis=1)
+    coef, *_ = np.linalg.lstsq(x[ok], y[ok], rcond=None)
+    return np.asarray(coef)
+
+
+@dataclass(frozen=True)
+class ResidualModel:
+    """The healthy PCM's three residual models (module docstring), per flight condition.
+
+    Attributes
+    ----------
+    conditions : tuple of str
+        Flight conditions (one intercept each).
+    coef_filter, coef_flow, coef_supply : ndarray
+        Least-squares coefficients (intercepts, then the two slopes) of ``log dP_f``,
+        ``Q_co / 1e-4 m^3/s`` and ``p_s`` [Pa].
+    """
+
+    conditions: tuple[str, ...]
+    coef_filter: np.ndarray
+    coef_flow: np.ndarray
+    coef_supply: np.ndarray
+
+    @classmethod
+    def fit(cls, fs_records: pd.DataFrame) -> ResidualModel:
+        """Fit on the feature-selection database's new filters (``occlusion == 0``)."""
+        if "occlusion" not in fs_records.columns:
+            raise InputError("fs_records", "no 'occlusion' column", "feature-selection records")
+        healthy = fs_records[fs_records["occlusion"].to_numpy(float) == 0.0]
+        if len(healthy) < 20:
+            raise InputError("fs_records", len(healthy), "at least 20 records of new filters")
+        conditions = tuple(sorted(healthy["condition"].astype(str).unique()))
+        f = _features_of(healthy, conditions)
+        xf, xq, xp = _designs(f)
+        return cls(
+            conditions,
+            _lstsq(xf, f["log_dp"]),
+            _lstsq(xq, f["q"] / _Q_SCALE),
+            _lstsq(xp, f["p_s"]),
+        )
+
+    def residuals(self, records: pd.DataFrame) -> pd.DataFrame:
+        """Per record: ``r_filter`` [-], ``r_flow`` [m^3/s], ``r_supply`` [Pa] and the two
+        regressors ``log_muq`` (log of mu_th Q_co in Pa m^3) and ``ps_over_mu`` [1/s]."""
+        f = _features_of(records, self.conditions)
+        xf, xq, xp = _designs(f)
+        return pd.DataFrame(
+            {
+                "r_filter": f["log_dp"] - xf @ self.coef_filter,
+                "r_flow": (f["q"] / _Q_SCALE - xq @ self.coef_flow) * _Q_SCALE,
+                "r_supply": f["p_s"] - xp @ self.coef_supply,
+                "log_muq": f["log_muq"],
+                "ps_over_mu": f["ps_over_mu"],
+            },
+            index=records.index,
+        )
+
+
+def _slope(x: np.ndarray, y: np.ndarray) -> float:
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 3:
+        return math.nan
+    xo, yo = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
+    var = float(xo @ xo)
+    return float(xo @ yo) / var if var > 0 else math.nan
+
+
+def _stats(res: pd.DataFrame, sel: np.ndarray) -> np.ndarray:
+    r = res[sel] if sel.dtype == bool else res.iloc[sel]
+    with np.errstate(invalid="ignore"):
+        return np.array([
+            np.nanmean(r["r_filter"]) if len(r) else math.nan,
+            np.nanmean(r["r_flow"]) if len(r) else math.nan,
+            np.nanmean(r["r_supply"]) if len(r) else math.nan,
+            _slope(r["log_muq"].to_numpy(), r["r_filter"].to_numpy()),
+            _slope(r["ps_over_mu"].to_numpy() / _PS_MU_SCALE, r["r_flow"].to_numpy() / _Q_SCALE),
+        ])  # fmt: skip
+
+
+def signatures(
+    records: pd.DataFrame,
+    model: ResidualModel,
+    reference_fh: float = REFERENCE_FH,
+    window_fh: float = WINDOW_FH,
+) -> pd.DataFrame:
+    """The six signatures (:data:`SIGNATURES`) of every history of ``records`` at each of its
+    snapshot times ``t`` from ``reference_fh + window_fh`` after its start: changes over the
+    records of ``(t - window_fh, t]`` against the history's first ``reference_fh`` (module
+    docstring). Columns ``history_id``, ``time_fh`` and the signatures (NaN where a window holds
+    too few valid records); causal: the row at ``t`` reads no record after ``t``."""
+    if "history_id" not in records.columns or "time_fh" not in records.columns:
+        raise InputError("records", "no history_id/time_fh", "testing-database records")
+    if not (reference_fh > 0 and window_fh > 0):
+        raise InputError("reference_fh/window_fh", (reference_fh, window_fh), "both > 0")
+    res = model.residuals(records)
+    res["history_id"] = records["history_id"].to_numpy()
+    res["time_fh"] = records["time_fh"].to_numpy(float)
+    rows: list[dict[str, Any]] = []
+    for hid, g in res.groupby("history_id", sort=True):
+        g = g.sort_values("time_fh", kind="stable")
+        t = g["time_fh"].to_numpy()
+        t0 = t[0]
+        in_ref = t < t0 + reference_fh
+        ref = _stats(g, in_ref)
+        for tk in np.unique(t[t >= t0 + reference_fh + window_fh]):
+            tail = _stats(g, (t > tk - window_fh) & (t <= tk))
+            prev = _stats(g, (t > tk - 2 * window_fh) & (t <= tk - window_fh))
+            since = _stats(g, ~in_ref & (t <= tk))  # every record since the reference
+            d = tail - ref
+            d[4] = since[4] - ref[4]
+            rows.append({
+                "history_id": hid, "time_fh": float(tk),
+                **dict(zip(SIGNATURES[:5], d.tolist(), strict=True)),
+                "d_filter_jump": float(tail[0] - prev[0]),
+            })  # fmt: skip
+    cols = ["history_id", "time_fh", *SIGNATURES]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def _direction(z: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(z, axis=-1, keepdims=True)
+    return np.asarray(z / np.where(n > 0, n, 1.0))
+
+
+def first_detection(z: pd.DataFrame, threshold: float, persistence: int) -> pd.DataFrame:
+    """Per history of the scaled signatures ``z`` (``history_id``, ``time_fh`` and
+    :data:`SIGNATURES`): ``detection_time_fh``, the first time the largest ``|z|`` has been
+    above ``threshold`` at ``persistence`` consecutive snapshots (NaN if never)."""
+    out = []
+    for hid, g in z.groupby("history_id", sort=True):
+        m = np.nanmax(np.abs(g[list(SIGNATURES)].to_numpy(float)), axis=1, initial=0.0)
+        run, t_det = 0, math.nan
+        for tk, above in zip(g["time_fh"].to_numpy(float), m > threshold, strict=True):
+            run = run + 1 if above else 0
+            if run >= persistence:
+                t_det = float(tk)
+                break
+        out.append({"history_id": hid, "detection_time_fh": t_det})
+    return pd.DataFrame(out, columns=["history_id", "detection_time_fh"])
+
+
+@dataclass(frozen=True)
+class Diagnoser:
+    """Residual model, signature scales, detection rule and isolation classifier.
+
+    Built by :meth:`fit` on the feature-selection database (residual models) and a training
+    fault database (scales and classes); applied unchanged to a held-out fleet.
+    """
+
+    model: ResidualModel
+    scale: np.ndarray
+    classes: tuple[str, ...]
+    means: np.ndarray  # (classes, signatures) mean unit direction
+    precisions: np.ndarray  # (classes, signatures, signatures)
+    log_dets: np.ndarray
+    threshold: float = DETECTION_Z
+    persistence: int = PERSISTENCE
+    reference_fh: float = REFERENCE_FH
+    window_fh: float = WINDOW_FH
+
+    @classmethod
+    def fit(
+        cls,
+        fs_records: pd.DataFrame,
+        training: Iterable[tuple[pd.DataFrame, bool]],
+        threshold: float = DETECTION_Z,
+        persistence: int = PERSISTENCE,
+        reference_fh: float = REFERENCE_FH,
+        window_fh: float = WINDOW_FH,
+    ) -> Diagnoser:
+        """Fit on ``fs_records`` and the training fault databases ``training``: pairs of
+        (records with a ``fault`` column, whether their filters clog). Scales: the median
+        absolute deviation (× 1.4826) of each signature on the fault-free healthy histories.
+        Classes: every component (:func:`component_of`) with at least 3 detected training
+        histories, from their signatures over ``window_fh`` from their detection (what the
+        classifier sees in service: the signatures when the alarm is raised)."""
+        model = ResidualModel.fit(fs_records)
+        sigs = []
+        for recs, clogging in training:
+            if "fault" not in recs.columns:
+                raise InputError("training", "no 'fault' column", "fault-database records")
+            s = signatures(recs, model, reference_fh, window_fh)
+            fault = recs.groupby("history_id")["fault"].first()
+            s["component"] = [component_of(str(fault[h]), clogging) for h in s["history_id"]]
+            s["mode"] = [_mode(str(fault[h]), clogging) for h in s["history_id"]]
+            implausible = implausible_records(recs)
+            any_bad = np.logical_or.reduce(list(implausible.values()))
+            first_bad = (
+                pd.Series(recs["time_fh"].to_numpy(float)[any_bad])
+                .groupby(recs["history_id"].to_numpy()[any_bad])
+                .min()
+            )
+            t_bad = first_bad.reindex(s["history_id"]).to_numpy(float)
+            s = s[~(s["time_fh"].to_numpy(float) >= t_bad)]  # plausibility checks handle these
+            sigs.append(s)
+        allsig = pd.concat(sigs, ignore_index=True)
+        x = allsig[list(SIGNATURES)].to_numpy(float)
+        ok = np.all(np.isfinite(x), axis=1)
+        healthy = ok & (allsig["component"] == "healthy").to_numpy()
+        if healthy.sum() < 10:
+            raise InputError("training", int(healthy.sum()), "fault-free signatures (>= 10)")
+        med = np.median(x[healthy], axis=0)
+        scale = 1.4826 * np.median(np.abs(x[healthy] - med), axis=0)
+        scale = np.where(scale > 0, scale, 1.0)
+        z = allsig.copy()
+        z[list(SIGNATURES)] = x / scale
+        det = first_detection(z, threshold, persistence).set_index("history_id")
+        t_det = det["detection_time_fh"].reindex(z["history_id"]).to_numpy(float)
+        tz = z["time_fh"].to_numpy(float)
+        after = ok & np.isfinite(t_det) & (tz >= t_det) & (tz <= t_det + window_fh)
+        after &= (z["component"] != "healthy").to_numpy()
+        modes_of = z.loc[after, "mode"].to_numpy()
+        u = _direction(z.loc[after, list(SIGNATURES)].to_numpy(float))
+        n_det = z.loc[after].groupby("mode")["history_id"].nunique()
+        modes = tuple(sorted(c for c, n in n_det.items() if n >= 3))
+        if len({m.partition("/")[0] for m in modes}) < 2:
+            raise InputError("training", list(n_det.index), "at least two detected components")
+        k = len(SIGNATURES)
+        means, precs, logdets = [], [], []
+        for c in modes:
+            uc = u[modes_of == c]
+            m = uc.mean(axis=0)
+            cov = np.cov(uc, rowvar=False) if len(uc) > 1 else np.eye(k) * 1e-2
+            cov = (1 - SHRINKAGE) * cov + SHRINKAGE * np.diag(np.diag(cov)) + RIDGE * np.eye(k)
+            means.append(m)
+            precs.append(np.linalg.inv(cov))
+            logdets.append(float(np.linalg.slogdet(cov)[1]))
+        return cls(
+            model, scale, modes, np.array(means), np.array(precs), np.array(logdets),
+            float(threshold), int(persistence), float(reference_fh), float(window_fh),
+        )  # fmt: skip
+
+    def scaled_signatures(self, records: pd.DataFrame) -> pd.DataFrame:
+        """:func:`signatures` divided by the training scales."""
+        s = signatures(records, self.model, self.reference_fh, self.window_fh)
+        s[list(SIGNATURES)] = s[list(SIGNATURES)].to_numpy(float) / self.scale
+        return s
+
+    @property
+    def components(self) -> tuple[str, ...]:
+        """The components the classifier isolates (its modes' components)."""
+        return tuple(dict.fromkeys(m.partition("/")[0] for m in self.classes))
+
+    def classify(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Mode index (into :attr:`classes`, ``component/kind``) and its posterior probability
+        (equal priors over the modes) of each row of scaled signatures ``z``."""
+        u = _direction(np.atleast_2d(np.asarray(z, float)))
+        d = u[:, None, :] - self.means[None, :, :]
+        maha = np.einsum("nci,cij,ncj->nc", d, self.precisions, d)
+        ll = -0.5 * (maha + self.log_dets[None, :])
+        ll -= ll.max(axis=1, keepdims=True)
+        p = np.exp(ll)
+        p /= p.sum(axis=1, keepdims=True)
+        idx = np.argmax(p, axis=1)
+        return idx, p[np.arange(len(idx)), idx]
+
+    def diagnose(self, records: pd.DataFrame) -> pd.DataFrame:
+        """Per history: ``detection_time_fh`` (NaN: nothing abnormal), the isolated
+        ``component`` at that time (``"healthy"`` if none) and its ``probability``, the largest
+        scaled signature ``z_max`` at detection and ``by`` (``"signature"``, or
+        ``"plausibility"`` when a sensor's reading went missing, out of range or stuck first:
+        that sensor is the component, with probability 1)."""
+        z = self.scaled_signatures(records)
+        det = first_detection(z, self.threshold, self.persistence)
+        implausible = implausible_records(records)
+        hist = records["history_id"].to_numpy()
+        t_rec = records["time_fh"].to_numpy(float)
+        out = []
+        for hid, t_det in zip(det["history_id"], det["detection_time_fh"], strict=True):
+            row: dict[str, Any] = {"history_id": hid, "detection_time_fh": t_det,
+                                   "component": "healthy", "probability": math.nan,
+                                   "z_max": math.nan, "by": ""}  # fmt: skip
+            if math.isfinite(t_det):
+                g = z[(z["history_id"] == hid) & (z["time_fh"] == t_det)]
+                v = np.nan_to_num(g[list(SIGNATURES)].to_numpy(float))
+                idx, p = self.classify(v)
+                row.update(component=self.classes[int(idx[0])].partition("/")[0],
+                           probability=float(p[0]), z_max=float(np.max(np.abs(v))),
+                           by="signature")  # fmt: skip
+            here = hist == hid
+            for sensor, bad in implausible.items():
+                sel = here & bad
+                if sel.any() and not float(t_rec[sel].min()) >= row["detection_time_fh"]:
+                    row.update(detection_time_fh=float(t_rec[sel].min()),
+                               component=f"sensor:{sensor}", probability=1.0, by="plausibility")  # fmt: skip
+            out.append(row)
+        for hid in sorted(set(hist) - set(det["history_id"])):  # too short for a signature
+            row = {"history_id": hid, "detection_time_fh": math.nan, "component": "healthy",
+                   "probability": math.nan, "z_max": math.nan, "by": ""}  # fmt: skip
+            for sensor, bad in implausible.items():
+                sel = (hist == hid) & bad
+                if sel.any() and not float(t_rec[sel].min()) >= row["detection_time_fh"]:
+                    row.update(detection_time_fh=float(t_rec[sel].min()),
+                               component=f"sensor:{sensor}", probability=1.0, by="plausibility")  # fmt: skip
+            out.append(row)
+        return pd.DataFrame(out)
+
+    def untrusted(
+        self, records: pd.DataFrame, feature: str, diagnosis: pd.DataFrame | None = None
+    ) -> np.ndarray:
+        """Mask of the records ``feature`` must not use: every record of a history from the
+        time a fault of one of the feature's sensors is found (:meth:`diagnose`: by its
+        residual signature, or by a missing, out-of-range or stuck reading) on; nothing later
+        reads as valid again without a repair. ``diagnosis``: :meth:`diagnose` of ``records``
+        (computed when omitted)."""
+        sensors = FEATURE_SENSORS.get(feature)
+        if sensors is None:
+            raise InputError("feature", feature, f"one of {sorted(FEATURE_SENSORS)}")
+        diag = self.diagnose(records) if diagnosis is None else diagnosis
+        flagged = {f"sensor:{s}" for s in sensors}
+        hist = records["history_id"].to_numpy()
+        t = records["time_fh"].to_numpy(float)
+        bad = np.zeros(len(records), dtype=bool)
+        for hid, t_det, comp in diag[["history_id", "detection_time_fh", "component"]].itertuples(
+            index=False
+        ):
+            if comp in flagged:
+                bad |= (hist == hid) & (t >= float(t_det))
+        return bad
+
+    def labels(self, records: pd.DataFrame) -> pd.DataFrame:
+        """The isolated component at every snapshot time of every history: columns
+        ``history_id``, ``time_fh``, ``abnormal`` (the largest scaled signature above the
+        threshold at :attr:`persistence` consecutive snapshots up to this one) and
+        ``component`` (``"healthy"`` when not abnormal)."""
+        z = self.scaled_signatures(records)
+        v = np.nan_to_num(z[list(SIGNATURES)].to_numpy(float))
+        above = np.max(np.abs(v), axis=1, initial=0.0) > self.threshold
+        run = np.zeros(len(z), dtype=int)
+        hid = z["history_id"].to_numpy()
+        for i in range(len(z)):
+            same = i > 0 and hid[i] == hid[i - 1]
+            run[i] = (run[i - 1] + 1 if same else 1) if above[i] else 0
+        abnormal = run >= self.persistence
+        comp = np.full(len(z), "healthy", dtype=object)
+        if abnormal.any():
+            idx, _ = self.classify(v[abnormal])
+            comp[abnormal] = [self.classes[int(i)].partition("/")[0] for i in idx]
+        return pd.DataFrame({"history_id": hid, "time_fh": z["time_fh"].to_numpy(float),
+                             "abnormal": abnormal, "component": comp})  # fmt: skip
+
+    def confirm(self, per_history: pd.DataFrame, records: pd.DataFrame) -> pd.DataFrame:
+        """A filter alarm confirmed by the diagnosis: each alarm of ``per_history`` (a detection
+        result's table) moves to the first snapshot at or after it where the diagnosis isolates
+        the filter, and is withdrawn when it never does within the history (an alarm another
+        component explains, or one with no abnormal signature: a unit that reads high against
+        the fleet but has not changed since its reference). ``degradation_at_detection`` is
+        re-read at the new time where ``records`` hold ``degradation``."""
+        lab = self.labels(records)
+        lab = lab[lab["component"] == "filter"]
+        first_ok = lab.groupby("history_id")["time_fh"].apply(np.asarray)
+        out = per_history.copy()
+        t_new = []
+        for hid, t in zip(out["history_id"], out["detection_time_fh"].to_numpy(float), strict=True):
+            if not math.isfinite(t) or hid not in first_ok.index:
+                t_new.append(math.nan)
+                continue
+            ok = first_ok[hid][first_ok[hid] >= t]
+            t_new.append(float(ok[0]) if len(ok) else math.nan)
+        out["detection_time_fh"] = t_new
+        out["alarmed"] = np.isfinite(out["detection_time_fh"].to_numpy(float))
+        if "degradation" in records.columns and "degradation_at_detection" in out.columns:
+            deg = records.set_index(["history_id", "time_fh"])["degradation"]
+            deg = deg[~deg.index.duplicated()]
+            out["degradation_at_detection"] = [
+                float(deg.get((h, t), math.nan)) if math.isfinite(t) else math.nan
+                for h, t in zip(out["history_id"], out["detection_time_fh"], strict=True)
+            ]
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        """The fitted settings (scales, classes, rule) for ``faults.json``."""
+        return {
+            "signatures": list(SIGNATURES),
+            "scale": dict(zip(SIGNATURES, self.scale.tolist(), strict=True)),
+            "classes": list(self.components),
+            "modes": list(self.classes),
+            "threshold_z": self.threshold,
+            "persistence": self.persistence,
+            "reference_fh": self.reference_fh,
+            "window_fh": self.window_fh,
+        }
+
+
+def implausible_records(records: pd.DataFrame) -> dict[str, np.ndarray]:
+    """Sensor -> mask of the records where its reading is missing (NaN), outside the sensor's
+    calibrated range (``params.toml`` [sensors]) or stuck (the same value over
+    :data:`STUCK_RECORDS` consecutive records of a history)."""
+    from pcm_phm.physics.faults import sensor_spec
+    from pcm_phm.physics.params import default_params
+
+    params = default_params()
+    hist = records["history_id"].to_numpy()
+    order = np.lexsort((records["time_fh"].to_numpy(float), hist))
+    back = np.argsort(order)
+    out = {}
+    for sensor, cols in SENSOR_COLUMNS.items():
+        bad = np.zeros(len(records), dtype=bool)
+        for col in cols:
+            if col not in records.columns:
+                continue
+            v = records[col].to_numpy(float)
+            bad |= ~np.isfinite(v)
+            if col in _RANGE_SPEC:
+                spec = sensor_spec(params, _RANGE_SPEC[col])
+                bad |= (v < spec.range_lo) | (v > spec.range_hi)
+            bad |= _stuck(v[order], hist[order], STUCK_RECORDS)[back]
+        out[sensor] = bad
+    return out
+
+
+def _stuck(v: np.ndarray, hist: np.ndarray, n: int) -> np.ndarray:
+    """Records (sorted by history and time) ending or inside a run of ``n`` equal readings."""
+    out = np.zeros(len(v), dtype=bool)
+    if len(v) < n:
+        return out
+    same = (v[1:] == v[:-1]) & (hist[1:] == hist[:-1])
+    run = 0
+    for i, s in enumerate(same, start=1):
+        run = run + 1 if s else 0
+        if run >= n - 1:
+            out[i - n + 1 : i + 1] = True
+    return out
