@@ -58,9 +58,9 @@ def test_bad_fault_plans_are_clear_errors() -> None:
         fault_plan(["actuator_leek:mra1:1e-12"], 1)
     with pytest.raises(InputError, match="onset_fh"):
         fault_plan(["air:0.01"], 1, config={"fault": {"healthy_max_fh": 40.0, "onset_fh": 50.0}})
-    assert len(default_faults()) == 24 and all(f.count(":") >= 1 for f in default_faults())
+    assert len(default_faults()) == 32 and all(f.count(":") >= 1 for f in default_faults())
     many = fault_plan(default_faults(), 1, config=SMALL)  # the same kind at several severities
-    assert len(many.tasks) == 25 and many.config["faults"] == [
+    assert len(many.tasks) == 33 and many.config["faults"] == [
         str(f) for f in many.config["faults"]
     ]
 
@@ -71,7 +71,7 @@ def test_fault_study_cli_on_the_quick_study(quick_study: Path, tmp_path: Path) -
     out = tmp_path / "faults"
     cmd = [sys.executable, "-m", "pcm_phm.cli", "faults", "--fs-db", str(quick_study / "fs-db"),
            "--out", str(out), "--fault", "actuator_leak:tra:2e-12", "--fault", "air:0.05",
-           "--histories", "2"]  # fmt: skip
+           "--histories", "2", "--filter-histories", "0"]  # fmt: skip
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     res = json.loads((out / "faults.json").read_text())
@@ -107,7 +107,7 @@ def test_clogging_fault_histories_and_ra_under_faults(quick_study: Path, tmp_pat
     assert len(plan.extra_manifest["critical_degradation"]) == 2
     res = pcm_phm.run_fault_study(
         quick_study / "fs-db", tmp_path / "faults-clog", ["actuator_leak:tra:2e-12"],
-        histories=1, clogging=True, particles=100,
+        histories=1, clogging=True, particles=100, filter_histories=0,
     )  # fmt: skip
     ra = res["ra_under_faults"]
     assert set(ra) == {"none", "actuator_leak:tra:2e-12"}

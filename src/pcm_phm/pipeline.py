@@ -245,7 +245,7 @@ class Pipeline:
     def detect(self, fleet: pd.DataFrame) -> DetectionResult:
         """Step ``detection``: the configured detector over every history of ``fleet`` (records
         inside the oil-temperature window and trusted by the ``validator``; with a validator,
-        each alarm confirmed by the diagnosis, :meth:`~pcm_phm.pcm.diagnosis.Diagnoser.confirm`)."""
+        each alarm checked by the diagnosis, :meth:`~pcm_phm.pcm.diagnosis.Diagnoser.confirm`)."""
         return self._detect(fleet[~self.locked_out(fleet)], fleet)
 
     def _detect(self, kept: pd.DataFrame, fleet: pd.DataFrame) -> DetectionResult:
@@ -259,7 +259,7 @@ class Pipeline:
         )
         if self.validator is None:
             return det
-        return replace(det, per_history=self.validator.confirm(det.per_history, fleet))
+        return replace(det, per_history=self.validator.confirm(det.per_history, fleet, self.feature))
 
     def prognose(
         self, fleet: pd.DataFrame, detection: DetectionResult, progress: bool = False

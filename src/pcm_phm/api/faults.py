@@ -196,7 +196,14 @@ def run_fault_study(
         build_database(cplan, out / "fault-db-clogging", workers=workers, quiet=quiet)
         clog_feat = with_features(load_records(out / "fault-db-clogging"), fm)
         ra = ra_change_table(fs_feat, clog_feat, features, cplan.extra_manifest, particles, seed,
-                             detector, diagnoser)  # fmt: skip
+                             detector)  # fmt: skip
+        if diagnoser is not None:  # the same chain with sensor validation and checked alarms
+            rv = ra_change_table(fs_feat, clog_feat, features, cplan.extra_manifest, particles,
+                                 seed, detector, diagnoser)  # fmt: skip
+            keep = ["ra_mean", "ra_mean_ci", "ra_change", "coverage_90",
+                    "detection_degradation_median"]  # fmt: skip
+            rv = rv[["feature", "fault", *keep]].rename(columns={k: f"{k}_validated" for k in keep})
+            ra = ra.merge(rv, on=["feature", "fault"], how="left")
         timings["ra_under_faults"] = round(time.perf_counter() - t4, 3)
     payload = json_safe(table_to_json(table, meta, ra, signature, isolation))
     write_json_atomic(out / "faults.json", payload)

@@ -110,6 +110,16 @@ FEATURE_SENSORS = {
     "dp_corrected": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
 }
 """Feature -> the sensors it reads (:mod:`pcm_phm.features.definitions`)."""
+CONFUSERS = {
+    f: frozenset(
+        {f"sensor:{s}" for s in sensors}
+        | ({"actuator", "relief_valve", "pump"} if "lvdt" in sensors else set())
+    )
+    for f, sensors in FEATURE_SENSORS.items()
+}
+"""Feature -> the components whose faults move it without clogging: its sensors and, for the
+LVDT-flow features, the leaks that add unmeasured flow and the pump (the fault study's false-alarm
+matrix: F_AS alarms under servovalve and relief-seat leaks and a compensator drift)."""
 _RANGE_SPEC = {  # record column -> params.toml sensor whose calibrated range bounds it
     "dp_hp_filter_pa": "dp_hp_filter",
     "dp_orifice_pa": "dp_orifice",
@@ -257,13 +267,19 @@ def _slope(x: np.ndarray, y: np.ndarray) -> float:
     return float(xo @ yo) / var if var > 0 else math.nan
 
 
+def _mean(x: pd.Series) -> float:
+    v = x.to_numpy(float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if len(v) else math.nan
+
+
 def _stats(res: pd.DataFrame, sel: np.ndarray) -> np.ndarray:
-    r = res[sel] if sel.dtype == bool else res.iloc[sel]
+    r = res[sel]
     with np.errstate(invalid="ignore"):
         return np.array([
-            np.nanmean(r["r_filter"]) if len(r) else math.nan,
-            np.nanmean(r["r_flow"]) if len(r) else math.nan,
-            np.nanmean(r["r_supply"]) if len(r) else math.nan,
+            _mean(r["r_filter"]),
+            _mean(r["r_flow"]),
+            _mean(r["r_supply"]),
             _slope(r["log_muq"].to_numpy(), r["r_filter"].to_numpy()),
             _slope(r["ps_over_mu"].to_numpy() / _PS_MU_SCALE, r["r_flow"].to_numpy() / _Q_SCALE),
         ])  # fmt: skip
@@ -531,24 +547,36 @@ class Diagnoser:
         return pd.DataFrame({"history_id": hid, "time_fh": z["time_fh"].to_numpy(float),
                              "abnormal": abnormal, "component": comp})  # fmt: skip
 
-    def confirm(self, per_history: pd.DataFrame, records: pd.DataFrame) -> pd.DataFrame:
-        """A filter alarm confirmed by the diagnosis: each alarm of ``per_history`` (a detection
-        result's table) moves to the first snapshot at or after it where the diagnosis isolates
-        the filter, and is withdrawn when it never does within the history (an alarm another
-        component explains, or one with no abnormal signature: a unit that reads high against
-        the fleet but has not changed since its reference). ``degradation_at_detection`` is
-        re-read at the new time where ``records`` hold ``degradation``."""
-        lab = self.labels(records)
-        lab = lab[lab["component"] == "filter"]
-        first_ok = lab.groupby("history_id")["time_fh"].apply(np.asarray)
+    def confirm(
+        self, per_history: pd.DataFrame, records: pd.DataFrame, feature: str
+    ) -> pd.DataFrame:
+        """Filter alarms of ``feature`` checked by the diagnosis. Each alarm of ``per_history``
+        (a detection result's table) is held until the history's diagnosis is available (its
+        :attr:`persistence`-th signature: the reference plus one window), then withdrawn if
+        by then the diagnosis has isolated a component that moves this feature without
+        clogging (:data:`CONFUSERS`: its own sensors; for the LVDT-flow features also the
+        servovalves, the relief valve and the pump), else kept at that time. A confuser found
+        after the alarm does not withdraw it (nothing is read after ``t``).
+        ``degradation_at_detection`` is re-read at the new time where ``records`` hold
+        ``degradation``."""
+        confusers = CONFUSERS.get(feature)
+        if confusers is None:
+            raise InputError("feature", feature, f"one of {sorted(CONFUSERS)}")
+        z = self.scaled_signatures(records)
+        avail = z.groupby("history_id")["time_fh"].apply(
+            lambda t: float(np.sort(t.to_numpy())[min(self.persistence, len(t)) - 1])
+        )
+        diag = self.diagnose(records).set_index("history_id")
         out = per_history.copy()
         t_new = []
         for hid, t in zip(out["history_id"], out["detection_time_fh"].to_numpy(float), strict=True):
-            if not math.isfinite(t) or hid not in first_ok.index:
+            if not math.isfinite(t):
                 t_new.append(math.nan)
                 continue
-            ok = first_ok[hid][first_ok[hid] >= t]
-            t_new.append(float(ok[0]) if len(ok) else math.nan)
+            t_c = max(t, float(avail.get(hid, t)))
+            comp = diag["component"].get(hid, "healthy")
+            t_d = float(diag["detection_time_fh"].get(hid, math.nan))
+            t_new.append(math.nan if comp in confusers and t_d <= t_c else t_c)
         out["detection_time_fh"] = t_new
         out["alarmed"] = np.isfinite(out["detection_time_fh"].to_numpy(float))
         if "degradation" in records.columns and "degradation_at_detection" in out.columns:

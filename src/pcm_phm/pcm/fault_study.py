@@ -308,10 +308,10 @@ def table_to_json(
     if ra is not None:
         ra_per: dict[str, Any] = {}
         for r in ra.to_dict(orient="records"):
-            ra_per.setdefault(r["fault"], {})[r["feature"]] = {
-                k: r[k] for k in ("ra_mean", "ra_mean_ci", "ra_change", "coverage_90",
-                                  "detection_degradation_median", "n_histories")
-            }  # fmt: skip
+            keys = ["ra_mean", "ra_mean_ci", "ra_change", "coverage_90",
+                    "detection_degradation_median", "n_histories"]  # fmt: skip
+            keys += [f"{k}_validated" for k in keys[:5] if f"{k}_validated" in r]
+            ra_per.setdefault(r["fault"], {})[r["feature"]] = {k: r[k] for k in keys}
         out["ra_under_faults"] = ra_per
     return out
 
