@@ -82,6 +82,13 @@ def test_fault_study_cli_on_the_quick_study(quick_study: Path, tmp_path: Path) -
             assert v["n_histories"] == 2 and 0 <= v["n_alarms"] <= 2
             lo, hi = v["false_alarm_rate_ci"]
             assert lo <= v["false_alarm_rate"] <= hi and v["false_alarm_rate_upper95"] <= hi
+    for feat in ("F_co", "F_AS"):  # pooled over the faults (not the fault-free reference)
+        pooled = res["pooled"][feat]
+        assert pooled["n_histories"] == 4
+        assert pooled["n_alarms"] == sum(
+            res["faults"][f][feat]["n_alarms"] for f in res["faults"] if f != "none"
+        )
+        assert "n_alarms_validated" not in pooled and "isolation" not in res  # no diagnosis
     assert (out / "false_alarms.png").stat().st_size > 1000
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert (

@@ -236,6 +236,30 @@ def plot_confusion(summary: dict[str, Any], path: str | os.PathLike[str]) -> Pat
     return save_figure_atomic(fig, path)
 
 
+def pooled_false_alarms(table: pd.DataFrame) -> dict[str, Any]:
+    """Per feature, the false-alarm rate over every non-filter fault and severity together (the
+    issue's ≤ 5 % goal needs 59 alarm-free histories for its one-sided bound; one fault's few
+    cannot reach it): ``n_histories``, ``n_alarms``, ``false_alarm_rate`` with its
+    Clopper–Pearson 95 % ``_ci`` and one-sided ``_upper95``, and the same ``_validated``."""
+    out: dict[str, Any] = {}
+    faulty = table[table["fault"] != "none"]
+    for feat, g in faulty.groupby("feature", sort=False):
+        n = int(g["n_histories"].sum())
+        row: dict[str, Any] = {"n_histories": n}
+        cols = [("", "n_alarms")]
+        if "n_alarms_validated" in g.columns:
+            cols.append(("_validated", "n_alarms_validated"))
+        for suffix, col in cols:
+            k = int(g[col].sum())
+            row.update({
+                f"n_alarms{suffix}": k, f"false_alarm_rate{suffix}": k / n if n else None,
+                f"false_alarm_rate{suffix}_ci": list(clopper_pearson(k, n)) if n else None,
+                f"false_alarm_rate{suffix}_upper95": clopper_pearson_upper(k, n) if n else None,
+            })  # fmt: skip
+        out[str(feat)] = row
+    return out
+
+
 def plot_false_alarms(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     """The false-alarm matrix (fault × feature) as a heat map with the counts (PNG, atomically)."""
     from matplotlib.figure import Figure
@@ -292,7 +316,7 @@ def table_to_json(
                                                r["false_alarm_rate_validated_hi"]],
                 n_alarms_validated=r["n_alarms_validated"],
             )  # fmt: skip
-    out: dict[str, Any] = {**meta, "faults": per}
+    out: dict[str, Any] = {**meta, "faults": per, "pooled": pooled_false_alarms(table)}
     if signature is not None:
         out["signature_detection"] = {
             r["fault"]: {
