@@ -409,3 +409,73 @@ def test_ranking_rows_list_truth_features_as_references_without_a_rank() -> None
     _, rows = ranking_rows(ranking)
     assert [r["rank"] for r in rows] == [1, 2, "ref."]
     assert rows[0]["feature"] == "F_co" and rows[2]["feature"].startswith("F_true_flow (reference")
+
+
+def _fault_section(html: str) -> str:
+    start = html.index('<section id="faults">')
+    return html[start : html.index("</section>", start)]
+
+
+def test_fault_section_renders_from_faults_json(sample_study: Path) -> None:
+    from pcm_phm.report.sample import sample_fault_study
+
+    html = (sample_study / "report.html").read_text(encoding="utf-8")
+    section = _fault_section(html)
+    text = " ".join(" ".join(_parse(sample_study / "report.html").text).split())
+    assert "Faults of the PCM's users, pump and sensors" in text and 'href="#faults"' in html
+    data = sample_fault_study(3)
+    assert json.loads((sample_study / "faults.json").read_text()) == data
+    for name in ("fault_false_alarms", "fault_confusion"):  # both figures, with their captions
+        assert f'src="figures/{REPORT_FIGURES[name]}"' in section
+    assert "Fault isolation on the held-out fault fleet" in section
+    # a row per fault, the reference first; each rate with its count and 95 % interval
+    rows = re.findall(r'<td class="spec" title="([^"]+)">', section)
+    assert rows[0] == "none" and set(rows) == set(data["faults"])
+    block = data["faults"]["sensor_bias:dp_hp_filter:20000.0"]["F_co"]
+    lo, hi = block["false_alarm_rate_ci"]
+    assert f"{block['n_alarms']}/4: {block['false_alarm_rate']:.2f}" in section
+    assert f"[{lo:.2f}, {hi:.2f}]" in section
+    assert "sensor_bias:dp_hp_filter:20000</code>" in section  # severity without float noise
+    vlo, vhi = block["false_alarm_rate_validated_ci"]
+    assert f"validated {block['n_alarms_validated']}/4: " in section
+    assert f"[{vlo:.2f}, {vhi:.2f}]" in section
+    sig = data["signature_detection"]["pump_case_leak:2e-12"]
+    assert f"{sig['n_detected']}/4: {sig['detection_rate']:.2f}" in section
+    assert f"isolated correctly {sig['n_isolated_correctly']}/{sig['n_detected']}" in section
+    assert "0.780 (−0.020)" in section and "[0.730, 0.820]" in section  # RA under a fault
+    pooled = data["pooled"]["F_AS"]  # every fault together, with its one-sided upper bound
+    plo, phi = pooled["false_alarm_rate_ci"]
+    assert "every fault together" in section
+    assert f"{pooled['n_alarms']}/16: {pooled['false_alarm_rate']:.2f}" in section
+    assert f"[{plo:.2f}, {phi:.2f}], upper 95 % {pooled['false_alarm_rate_upper95']:.3f}" in section
+    assert "87.5 % [67.6, 97.3] of 16 detected faulty histories" in text
+    assert "8 held-out fault-free clogging histories (the filter class): 8 detected" in text
+    assert "7 isolated as the filter" in text and "F_co in 1, F_AS in 1" in text
+    assert "Fault-study timings: held-out fault database 41.2 s" in text
+
+
+def test_fault_section_absent_without_faults_json_and_partial_with_an_old_one(
+    tmp_path: Path,
+) -> None:
+    from pcm_phm.report.sample import sample_fault_study
+
+    study = write_sample_study(tmp_path / "none", seed=0, faults=False)
+    html = render_report(study).read_text(encoding="utf-8")
+    assert 'id="faults"' not in html and 'href="#faults"' not in html
+    assert "fault_false_alarms.png" not in html and "fault_confusion.png" not in html
+    # an older faults.json: false alarms only (no diagnosis, no RA change, no timings)
+    old = sample_fault_study(0, diagnosis=False)
+    del old["ra_under_faults"], old["timings_s"], old["history_fh"]
+    study = write_sample_study(tmp_path / "old", seed=0, faults=False)
+    (study / "faults.json").write_text(json.dumps(old), encoding="utf-8")
+    html = render_report(study).read_text(encoding="utf-8")
+    section = _fault_section(html)
+    assert "false alarms F_co" in section and "validated" not in section
+    assert "signature detection" not in section and "RA F_co" not in section
+    assert "every fault together" in section  # pooled without validation
+    assert "Isolation" not in section and "timings" not in section
+    assert "fault_confusion.png" not in html  # not expected, so not listed as missing
+    assert "<code>figures/fault_false_alarms.png</code>" in section  # expected: listed missing
+    for bad in ("[1, 2]", '{"onset_fh": 100.0}', "not json"):  # not a fault study: no section
+        (study / "faults.json").write_text(bad, encoding="utf-8")
+        assert 'id="faults"' not in render_report(study).read_text(encoding="utf-8")

@@ -2,10 +2,12 @@
 
 Stages, in order (each timed): feature-selection database -> development testing database ->
 feature model and ranking -> detection and prognosis with each monitored feature (F_co, F_AS) on
-the development fleet -> the **evaluation fleet** (a second testing database of the same design
-with its own seed, built only now that every setting is frozen) and the same frozen chain on it
--> metrics -> real-data validation (PHME20) -> maintenance decisions (issue 12: replacement
-policies compared in cost and risk, settings chosen on the development fleet) -> report.
+the development fleet -> sensor study and temperature envelope -> the fault study (issue 11,
+optional: ``[fault_study] enabled``, ``pcm-phm study --faults``) -> the **evaluation fleet** (a
+second testing database of the same design with its own seed, built only now that every setting
+is frozen) and the same frozen chain on it -> metrics -> real-data validation (PHME20) ->
+maintenance decisions (issue 12: replacement policies compared in cost and risk, settings chosen
+on the development fleet) -> report.
 
 Two fleets (issue 9). Every setting of the chain (detector and its options, prognosis priors,
 tuner bounds, thresholds, measurement model) is chosen on the development testing database
@@ -64,6 +66,11 @@ DEFAULT_CONFIG: dict[str, Any] = {
     # filter dP sensors of these accuracy classes [fraction of full scale]; particles: 300 keep
     # the RA's Monte-Carlo noise (≈ 0.005, development DB) below its 95 % interval.
     "sensor_study": {"accuracies_fs": [0.001, 0.0025, 0.005, 0.01], "particles": 300},
+    # Fault study (issue 11, pcm_phm.api.run_fault_study): filter false alarms of healthy filters
+    # under faults of the users, pump and sensors, their diagnosis (filter_histories clogging
+    # histories of the filter class, training and held-out each; 0 = no diagnosis), into
+    # faults/. Off by default: several minutes on top of the study (pcm-phm study --faults).
+    "fault_study": {"enabled": False, "histories": 4, "filter_histories": 8},
 }
 QUICK_OVERRIDES: dict[str, Any] = {
     "feature_selection": {"levels": 6, "per_level": 12, "duration_s": 0.5, "windows": 2},
@@ -78,6 +85,9 @@ QUICK_OVERRIDES: dict[str, Any] = {
     "prognosis": {"particles": 300},
     "maintenance": {"helicopters": 20, "years": 5.0},
     "sensor_study": {"accuracies_fs": [0.001, 0.01], "particles": 100},
+    # the smallest sizes: 1 history per default fault (its fault database ≈ 15 s on 2 cores,
+    # 30 s when busy), no diagnosis (its databases of run-to-failure filter histories: > 1 min)
+    "fault_study": {"enabled": True, "histories": 1, "filter_histories": 0},
 }
 EVALUATION_SEED_OFFSET = 1000
 """Default evaluation-fleet master seed = study seed + 1000; the development fleet uses study
@@ -167,6 +177,13 @@ def _check_values(cfg: dict[str, Any]) -> None:
     n = scfg["particles"]
     if isinstance(n, bool) or not isinstance(n, int) or n < 10:
         raise InputError("config.sensor_study.particles", n, "an integer >= 10")
+    fcfg = cfg["fault_study"]
+    if not isinstance(fcfg["enabled"], bool):
+        raise InputError("config.fault_study.enabled", fcfg["enabled"], "true or false")
+    for key, least in (("histories", 1), ("filter_histories", 0)):
+        n = fcfg[key]
+        if isinstance(n, bool) or not isinstance(n, int) or n < least:
+            raise InputError(f"config.fault_study.{key}", n, f"an integer >= {least}")
     mcfg = cfg["maintenance"]
     if mcfg["feature"] is not None and mcfg["feature"] not in feats:
         raise InputError(
@@ -247,6 +264,69 @@ def _maintenance(cfg: dict[str, Any], out: Path, figs: Path) -> dict[str, Any]:
         "policies": keep,
         "weibull": payload["weibull"],
     }
+
+
+FAULT_STUDY_DIRNAME = "faults"
+"""The fault study's folder in the study folder: its databases, ``faults.json`` and figures as
+:func:`pcm_phm.api.run_fault_study` writes them; the report reads the copies beside the others
+(``faults.json``, ``figures/fault_false_alarms.png``, ``figures/fault_confusion.png``)."""
+FAULT_FIGURES = (
+    ("false_alarms.png", "fault_false_alarms.png"),
+    ("confusion.png", "fault_confusion.png"),
+)
+"""(file of :func:`pcm_phm.api.run_fault_study`, its copy under ``figures/``)."""
+
+
+def _fault_study(
+    cfg: dict[str, Any], out: Path, figs: Path, workers: int | None, quiet: bool
+) -> dict[str, Any]:
+    """Faults of the users, pump and sensors (issue 11) on the study's feature-selection database:
+    ``faults/`` (:func:`pcm_phm.api.run_fault_study`), ``faults.json`` and the figures; the
+    summary for ``metrics.json``. Its databases are built by local processes (``workers``; a
+    Dask ``scheduler`` of the study is not used)."""
+    import shutil
+
+    from pcm_phm.api.faults import run_fault_study
+
+    fcfg = cfg["fault_study"]
+    folder = out / FAULT_STUDY_DIRNAME
+    payload = run_fault_study(
+        out / "fs-db", folder, histories=int(fcfg["histories"]),
+        filter_histories=int(fcfg["filter_histories"]), features=tuple(cfg["study"]["features"]),
+        seed=int(cfg["study"]["seed"]), detector=str(cfg["detection"]["detector"]),
+        workers=workers, quiet=quiet, overwrite=True,
+    )  # fmt: skip
+    payload = json_safe(payload)
+    write_json_atomic(out / "faults.json", payload)
+    with_isolation = isinstance(payload.get("isolation"), dict)
+    for src, dst in FAULT_FIGURES:
+        made = (folder / src).is_file() and (src != "confusion.png" or with_isolation)
+        if made:  # a copy via a temporary name: never a half-written figure under figures/
+            tmp = figs / f".{dst}.tmp"
+            shutil.copyfile(folder / src, tmp)
+            os.replace(tmp, figs / dst)
+        else:  # no diagnosis this run: no stale confusion matrix of an earlier one
+            (figs / dst).unlink(missing_ok=True)
+    iso = payload.get("isolation") if with_isolation else {}
+    return {
+        "folder": FAULT_STUDY_DIRNAME,
+        "file": "faults.json",
+        "faults": len(payload.get("faults", {})),
+        "histories_per_fault": payload.get("histories_per_fault"),
+        "filter_histories": int(fcfg["filter_histories"]),
+        "isolation_accuracy": iso.get("accuracy"),
+        "isolation_accuracy_ci": iso.get("accuracy_ci"),
+        "isolation_n": iso.get("n"),
+        "timings_s": payload.get("timings_s"),
+    }
+
+
+def _clear_fault_outputs(out: Path, figs: Path) -> None:
+    """The fault stage is off: no ``faults.json`` or figure of an earlier run stays beside this
+    run's figures (the databases under ``faults/`` stay, to be reused)."""
+    (out / "faults.json").unlink(missing_ok=True)
+    for _, dst in FAULT_FIGURES:
+        (figs / dst).unlink(missing_ok=True)
 
 
 def run_study(
@@ -392,6 +472,17 @@ def run_study(
 
     envelope = _envelope
 
+    faults: dict[str, Any] | None = None
+    if cfg["fault_study"]["enabled"]:
+
+        @stage("fault_study")
+        def _faults() -> dict[str, Any]:
+            return _fault_study(cfg, out, figs, workers, quiet)
+
+        faults = _faults
+    else:
+        _clear_fault_outputs(out, figs)
+
     # Every setting is frozen from here on: the evaluation fleet is built and read once.
     stage("evaluation_database")(partial(build, ev_plan, "eval-db"))
     ev_df = load_records(out / "eval-db")
@@ -464,6 +555,7 @@ def run_study(
             "maintenance": maintenance,
             "sensor_study": sensors,
             "temperature_envelope": envelope,
+            **({"fault_study": faults} if faults is not None else {}),
             "quick": cfg.get("quick", False),
         }
     )

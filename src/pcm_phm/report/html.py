@@ -15,6 +15,9 @@ folder") and writes ``DIR/report.html`` atomically:
 * ``ranking.json`` (optional): a list of objects with ``feature``, ``monotonicity``,
   ``trendability``, ``prognosability``, ``fisher``, ``snr``, ``spearman_occlusion``,
   ``robustness`` and ``score`` (extra keys are shown too).
+* ``maintenance.json``, ``sensor_study.json``, ``temperature_envelope.json`` and ``faults.json``
+  (optional): their sections (:mod:`pcm_phm.report.maintenance`, :mod:`pcm_phm.report.sensors`,
+  :mod:`pcm_phm.report.faults`), shown only when the file exists.
 * ``figures/*.png``: the file names are :data:`REPORT_FIGURES`; stages save their figures under
   these names. A missing figure is listed as missing, never a broken ``<img>``.
 
@@ -93,6 +96,9 @@ REPORT_FIGURES: Final[Mapping[str, str]] = MappingProxyType(
         "sensor_study": "sensor_study.png",
         # the features versus oil temperature at fixed occlusion, cold start to hot day
         "temperature_envelope": "features_vs_temperature.png",
+        # fault study (issue 11, optional): false-alarm matrix and isolation confusion matrix
+        "fault_false_alarms": "fault_false_alarms.png",
+        "fault_confusion": "fault_confusion.png",
         # report stage itself (pcm_phm.report.figures), made from metrics.json / ranking.json
         "results_vs_paper": "report_results_vs_paper.png",
         "ranking_scores": "report_ranking_scores.png",
@@ -582,6 +588,12 @@ _CAPTIONS: Final[Mapping[str, str]] = MappingProxyType(
         "class of the filter ΔP sensor, development fleet, 95 % intervals.",
         "temperature_envelope": "The features versus oil temperature at fixed degradation (nominal "
         "PCM, mean and range over the records), the validity window shaded.",
+        "fault_false_alarms": "Filter alarms of healthy filters under each other fault: the "
+        "false-alarm rate per fault and feature (colour) with the alarming histories out of the "
+        "histories (text), fault present from the onset on.",
+        "fault_confusion": "Fault isolation on the held-out fault fleet: true component against "
+        "the isolated one (counts; colour = share of the true component's detected histories), "
+        "with the accuracy and its 95 % interval.",
         "results_vs_paper": "This run against the paper and the goals.",
         "ranking_scores": "Combined ranking score per candidate feature.",
     }
@@ -995,15 +1007,20 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
         phme20_source = "phme20.json"
     phme20_present = isinstance(phme20, Mapping) and bool(phme20)
 
+    from pcm_phm.report.faults import fault_context
     from pcm_phm.report.maintenance import maintenance_context
     from pcm_phm.report.sensors import envelope_context, sensor_context
 
     maintenance = maintenance_context(root)
     sensors = sensor_context(root)
     envelope = envelope_context(root)
+    faults = fault_context(root)
     optional = {"phme20": phme20_present, "maintenance": maintenance is not None,
                 "sensor_study": sensors is not None,
-                "temperature_envelope": envelope is not None}  # fmt: skip
+                "temperature_envelope": envelope is not None,
+                "fault_false_alarms": faults is not None and bool(faults["rows"]),
+                "fault_confusion": faults is not None and faults["isolation"] is not None,
+                }  # fmt: skip
     keys = [k for k in REPORT_FIGURES if optional.get(k, True)]
     figures = collect_figures(root, keys)
     ranking_columns, ranking_table = ranking_rows(ranking) if ranking else ([], [])
@@ -1037,6 +1054,7 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
         "maintenance": maintenance,
         "sensors": sensors,
         "envelope": envelope,
+        "faults": faults,
         "timings": timings,
         "total_time": total_time,
         "config_rows": flatten_config(config),

@@ -1,8 +1,8 @@
 """A synthetic study folder in the documented layout, to try the report and to test it.
 
 :func:`write_sample_study` writes ``metrics.json``, ``ranking.json``, ``phme20.json``,
-``maintenance.json`` and one PNG
-per :data:`~pcm_phm.report.html.REPORT_FIGURES` entry (plausible, seeded, clearly labelled
+``maintenance.json``, ``sensor_study.json``, ``temperature_envelope.json``, ``faults.json`` and
+one PNG per :data:`~pcm_phm.report.html.REPORT_FIGURES` entry (plausible, seeded, clearly labelled
 curves — not simulator output). It is also a worked example of the study-folder contract that
 the study orchestrator fills in (``docs/architecture.md``, "Study folder"). ``metrics.json``
 carries ``"synthetic": true`` so the report says so.
@@ -295,6 +295,96 @@ def sample_envelope() -> dict[str, Any]:
     }
 
 
+def sample_fault_study(seed: int = 0, *, diagnosis: bool = True) -> dict[str, Any]:
+    """A ``faults.json`` (the layout of :func:`pcm_phm.api.run_fault_study`): a few faults,
+    with (``diagnosis``) or without the diagnosis' keys; ``ra_under_faults`` for two of them."""
+    rng = np.random.default_rng(seed + 16)
+    n = 4
+    specs = {
+        "none": "filter",
+        "actuator_leak:mra1:2e-12": "actuator",
+        "pump_case_leak:2e-12": "pump",
+        "sensor_bias:dp_hp_filter:20000.0": "sensor:dp_hp_filter",
+        "sensor_gain:lvdt_mra1:-0.04000000000000001": "sensor:lvdt_mra1",
+    }
+
+    def rate(k: int) -> dict[str, Any]:
+        lo = round(float(rng.uniform(0.0, 0.1)) if k else 0.0, 4)
+        return {"rate": k / n, "ci": [lo, round(min(k / n + 0.5, 1.0), 4)]}
+
+    faults: dict[str, Any] = {}
+    signature: dict[str, Any] = {}
+    for i, (spec, component) in enumerate(specs.items()):
+        faults[spec] = {}
+        for feat in ("F_co", "F_AS"):
+            k = int(rng.integers(0, n + 1)) if i >= 3 or feat == "F_AS" else 0
+            r = rate(k)
+            block = {
+                "false_alarm_rate": r["rate"], "false_alarm_rate_ci": r["ci"],
+                "false_alarm_rate_upper95": round(min(r["ci"][1] - 0.05, 1.0), 4),
+                "n_alarms": k, "n_histories": n, "n_alarms_before_onset": 0,
+            }  # fmt: skip
+            if diagnosis:
+                kv = k // 2 if component.startswith("sensor") else k
+                rv = rate(kv)
+                block |= {"false_alarm_rate_validated": rv["rate"],
+                          "false_alarm_rate_validated_ci": rv["ci"], "n_alarms_validated": kv}  # fmt: skip
+            faults[spec][feat] = block
+        if spec != "none":
+            d = int(rng.integers(2, n + 1))
+            r = rate(d)
+            signature[spec] = {
+                "component": component, "detection_rate": r["rate"], "detection_rate_ci": r["ci"],
+                "n_detected": d, "n_histories": n, "n_isolated_correctly": max(d - 1, 0),
+            }  # fmt: skip
+    pooled: dict[str, Any] = {}
+    for feat in ("F_co", "F_AS"):
+        blocks = [per[feat] for spec, per in faults.items() if spec != "none"]
+        total = n * len(blocks)
+        row: dict[str, Any] = {"n_histories": total}
+        for suffix in ("", "_validated") if diagnosis else ("",):
+            k = sum(b[f"n_alarms{suffix}"] for b in blocks)
+            row |= {f"n_alarms{suffix}": k, f"false_alarm_rate{suffix}": k / total,
+                    f"false_alarm_rate{suffix}_ci": [round(max(k / total - 0.1, 0.0), 4),
+                                                     round(k / total + 0.15, 4)],
+                    f"false_alarm_rate{suffix}_upper95": round(k / total + 0.12, 4)}  # fmt: skip
+        pooled[feat] = row
+    out: dict[str, Any] = {
+        "onset_fh": 100.0,
+        "histories_per_fault": n,
+        "history_fh": 300.0,
+        "detector": "ninety_ninety",
+        "timings_s": {"fault_database": 41.2, "false_alarms": 1.3},
+        "faults": faults,
+        "pooled": pooled,
+    }
+    if diagnosis:
+        classes = sorted(set(specs.values()))
+        confusion = {c: {c: 3} for c in classes}
+        confusion["filter"]["sensor:dp_hp_filter"] = 1
+        out["timings_s"] |= {"diagnosis_databases": 160.4, "diagnosis": 9.8}
+        out["signature_detection"] = signature
+        out["isolation"] = {
+            "accuracy": 0.875, "accuracy_ci": [0.676, 0.973], "n": 16, "n_correct": 14,
+            "classes": classes, "confusion": confusion,
+            "false_abnormal": {"n": n, "detected": 0, "rate_ci": [0.0, 0.602]},
+            "filter_histories": {"n": 8, "detected": 8, "isolated_filter": 7,
+                                 "untrusted": {"F_co": 1, "F_AS": 1}},
+        }  # fmt: skip
+        out["diagnoser"] = {"classes": classes, "threshold_z": 6.0, "persistence": 2,
+                            "training_histories_per_fault": n, "filter_histories": 8,
+                            "training_seed": seed + 1}  # fmt: skip
+    out["ra_under_faults"] = {
+        spec: {
+            feat: {"ra_mean": ra, "ra_mean_ci": [ra - 0.05, ra + 0.04], "ra_change": ra - 0.8,
+                   "coverage_90": 0.9, "detection_degradation_median": 0.2, "n_histories": n}
+            for feat, ra in (("F_co", 0.8 - 0.02 * i), ("F_AS", 0.75 - 0.03 * i))
+        }
+        for i, spec in enumerate(("none", "actuator_leak:mra1:2e-12"))
+    }  # fmt: skip
+    return out
+
+
 def write_sample_study(
     study_dir: str | os.PathLike[str],
     seed: int = 0,
@@ -303,13 +393,14 @@ def write_sample_study(
     phme20: bool = True,
     maintenance: bool = True,
     sensors: bool = True,
+    faults: bool = True,
 ) -> Path:
     """Write a synthetic study folder at ``study_dir`` (created if needed) and return it.
 
     ``omit_figures``: keys of :data:`REPORT_FIGURES` not to draw (to exercise "missing" notes).
     ``phme20``: also write ``phme20.json`` and its figure; ``maintenance``: ``maintenance.json``
     and its figure; ``sensors``: ``sensor_study.json``, ``temperature_envelope.json`` and their
-    figures.
+    figures; ``faults``: ``faults.json`` (:func:`sample_fault_study`) and its two figures.
     """
     root = Path(study_dir)
     unknown = set(omit_figures) - set(REPORT_FIGURES)
@@ -329,10 +420,13 @@ def write_sample_study(
         text = json.dumps(sample_sensor_study(seed), indent=2)
         write_text_atomic(root / "sensor_study.json", text)
         write_text_atomic(root / "temperature_envelope.json", json.dumps(sample_envelope()))
+    if faults:
+        write_text_atomic(root / "faults.json", json.dumps(sample_fault_study(seed), indent=2))
     rng = np.random.default_rng(seed + 3)
     skip = set(omit_figures) | (set() if phme20 else {"phme20"})
     skip |= set() if maintenance else {"maintenance"}
     skip |= set() if sensors else {"sensor_study", "temperature_envelope"}
+    skip |= set() if faults else {"fault_false_alarms", "fault_confusion"}
     for key in STAGE_FIGURES:
         if key not in skip:
             save_png_atomic(_draw(key, rng), root / FIGURES_DIRNAME / REPORT_FIGURES[key], dpi=80)
