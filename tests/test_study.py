@@ -175,3 +175,43 @@ def test_bad_config_values_fail_before_any_build(
         err = capsys.readouterr().err
         assert field in err and "Traceback" not in err
         assert not (tmp_path / "o").exists()
+
+
+def test_quick_study_fault_stage(quick_study: Path) -> None:  # noqa: F811
+    m = json.loads((quick_study / "metrics.json").read_text())
+    faults = json.loads((quick_study / "faults.json").read_text())
+    assert faults == json.loads((quick_study / "faults" / "faults.json").read_text())
+    assert m["config"]["fault_study"] == {"enabled": True, "histories": 1, "filter_histories": 0}
+    assert m["timings_s"]["fault_study"] >= 0.0
+    stages = list(m["timings_s"])
+    assert stages.index("temperature_envelope") < stages.index("fault_study")
+    assert stages.index("fault_study") < stages.index("evaluation_database")
+    fs = m["fault_study"]
+    assert fs["faults"] == len(faults["faults"]) and "none" in faults["faults"]
+    assert fs["histories_per_fault"] == 1 and fs["isolation_accuracy"] is None
+    for per in faults["faults"].values():
+        assert set(per) == {"F_co", "F_AS"}
+        for block in per.values():
+            lo, hi = block["false_alarm_rate_ci"]
+            assert lo <= block["false_alarm_rate"] <= hi and block["n_histories"] == 1
+    assert (quick_study / "figures" / "fault_false_alarms.png").stat().st_size > 1000
+    assert not (quick_study / "figures" / "fault_confusion.png").exists()  # no diagnosis
+    html = (quick_study / "report.html").read_text()
+    assert 'id="faults"' in html and "Faults of the PCM's users, pump and sensors" in html
+
+
+def test_bad_fault_study_config_fails_before_any_build(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for text, field in (
+        ("[fault_study]\nhistories = 0\n", "config.fault_study.histories"),
+        ("[fault_study]\nfilter_histories = -1\n", "config.fault_study.filter_histories"),
+        ("[fault_study]\nenabled = 'yes'\n", "config.fault_study.enabled"),
+        ("[fault_study]\nhistorys = 2\n", "config.fault_study.historys"),
+    ):
+        cfg = tmp_path / "c.toml"
+        cfg.write_text(text)
+        assert main(["study", "--config", str(cfg), "--faults", "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert field in err and "Traceback" not in err
+        assert not (tmp_path / "o").exists()

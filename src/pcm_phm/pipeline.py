@@ -259,7 +259,9 @@ class Pipeline:
         )
         if self.validator is None:
             return det
-        return replace(det, per_history=self.validator.confirm(det.per_history, fleet, self.feature))
+        return replace(
+            det, per_history=self.validator.confirm(det.per_history, fleet, self.feature)
+        )
 
     def prognose(
         self, fleet: pd.DataFrame, detection: DetectionResult, progress: bool = False

@@ -278,12 +278,18 @@ FAULT_FIGURES = (
 
 
 def _fault_study(
-    cfg: dict[str, Any], out: Path, figs: Path, workers: int | None, quiet: bool
+    cfg: dict[str, Any],
+    out: Path,
+    figs: Path,
+    workers: int | None,
+    quiet: bool,
+    scheduler: str | None = None,
 ) -> dict[str, Any]:
     """Faults of the users, pump and sensors (issue 11) on the study's feature-selection database:
     ``faults/`` (:func:`pcm_phm.api.run_fault_study`), ``faults.json`` and the figures; the
-    summary for ``metrics.json``. Its databases are built by local processes (``workers``; a
-    Dask ``scheduler`` of the study is not used)."""
+    summary for ``metrics.json``. Its databases are built like the study's (local ``workers``
+    or the Dask ``scheduler``); the stage owns ``faults/`` and replaces what an earlier
+    configuration left there."""
     import shutil
 
     from pcm_phm.api.faults import run_fault_study
@@ -294,7 +300,7 @@ def _fault_study(
         out / "fs-db", folder, histories=int(fcfg["histories"]),
         filter_histories=int(fcfg["filter_histories"]), features=tuple(cfg["study"]["features"]),
         seed=int(cfg["study"]["seed"]), detector=str(cfg["detection"]["detector"]),
-        workers=workers, quiet=quiet, overwrite=True,
+        workers=workers, scheduler=scheduler, quiet=quiet, overwrite=True,
     )  # fmt: skip
     payload = json_safe(payload)
     write_json_atomic(out / "faults.json", payload)
@@ -477,7 +483,7 @@ def run_study(
 
         @stage("fault_study")
         def _faults() -> dict[str, Any]:
-            return _fault_study(cfg, out, figs, workers, quiet)
+            return _fault_study(cfg, out, figs, workers, quiet, scheduler)
 
         faults = _faults
     else:

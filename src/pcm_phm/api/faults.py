@@ -22,6 +22,7 @@ def run_fault_study(
     seed: int = 0,
     detector: str = "ninety_ninety",
     workers: int | None = None,
+    scheduler: str | None = None,
     overwrite: bool = False,
     quiet: bool = True,
     clogging: bool = False,
@@ -51,8 +52,11 @@ def run_fault_study(
         Detector (:func:`detect`).
     workers : int, optional
         Local worker processes of the database build.
+    scheduler : str, optional
+        Dask scheduler address of the database builds (instead of ``workers``).
     overwrite : bool, default False
-        Replace an earlier ``faults.json``/``false_alarms.png`` in ``out_dir``.
+        Replace an earlier ``faults.json`` and figures in ``out_dir``, and fault databases
+        there built with another configuration.
     quiet : bool, default True
         No progress bar.
     clogging : bool, default False
@@ -130,7 +134,14 @@ def run_fault_study(
     plan = fault_plan(specs, histories, seed)
     t0 = time.perf_counter()
     fs = load_records(os.fspath(fs_db))
-    build_database(plan, out / "fault-db", workers=workers, quiet=quiet)
+    build_database(
+        plan,
+        out / "fault-db",
+        workers=workers,
+        scheduler=scheduler,
+        overwrite=overwrite,
+        quiet=quiet,
+    )
     t_build = time.perf_counter() - t0
     fm = FeatureModel.fit(fs)
     fs_feat, fault_feat = with_features(fs, fm), with_features(load_records(out / "fault-db"), fm)
@@ -151,7 +162,14 @@ def run_fault_study(
             "filter-db": fault_plan([], filter_histories, seed, clogging=True),
         }
         for name, p in builds.items():
-            build_database(p, out / name, workers=workers, quiet=quiet)
+            build_database(
+                p,
+                out / name,
+                workers=workers,
+                scheduler=scheduler,
+                overwrite=overwrite,
+                quiet=quiet,
+            )
         timings["diagnosis_databases"] = round(time.perf_counter() - t1, 3)
         t2 = time.perf_counter()
         diagnoser = Diagnoser.fit(
@@ -193,7 +211,14 @@ def run_fault_study(
 
         t4 = time.perf_counter()
         cplan = fault_plan(specs, histories, seed, clogging=True)
-        build_database(cplan, out / "fault-db-clogging", workers=workers, quiet=quiet)
+        build_database(
+            cplan,
+            out / "fault-db-clogging",
+            workers=workers,
+            scheduler=scheduler,
+            overwrite=overwrite,
+            quiet=quiet,
+        )
         clog_feat = with_features(load_records(out / "fault-db-clogging"), fm)
         ra = ra_change_table(fs_feat, clog_feat, features, cplan.extra_manifest, particles, seed,
                              detector)  # fmt: skip

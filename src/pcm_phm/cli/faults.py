@@ -71,5 +71,7 @@ def run(args: argparse.Namespace) -> int:
     iso = res.get("isolation")
     if iso and iso.get("accuracy") is not None:
         lo, hi = iso["accuracy_ci"]
-        print(f"isolation: {iso['accuracy']:.1%} [{lo:.1%}, {hi:.1%}] of {iso['n']} detected faults")
+        print(
+            f"isolation: {iso['accuracy']:.1%} [{lo:.1%}, {hi:.1%}] of {iso['n']} detected faults"
+        )
     return 0

@@ -136,7 +136,10 @@ def false_alarm_table(
                 "n_alarms_before_onset": before,
             }  # fmt: skip
             if t_val is not None:
-                k = int(np.sum(np.isfinite(t_val[sel]) & (t_val[sel] >= onset_fh)))
+                # an alarm the plain chain raised before the onset is not the fault's, even
+                # when the check holds its announcement past the onset
+                tv, tr = t_val[sel], t[sel]
+                k = int(np.sum(np.isfinite(tv) & (tv >= onset_fh) & ~(tr < onset_fh)))
                 vlo, vhi = clopper_pearson(k, n)
                 row.update(n_alarms_validated=k, false_alarm_rate_validated=k / n,
                            false_alarm_rate_validated_lo=vlo,
