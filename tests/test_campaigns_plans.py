@@ -6,9 +6,11 @@ import math
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from pcm_phm.campaigns import plans as _plans
 from pcm_phm.campaigns.records import lvdt_speeds
+from pcm_phm.errors import InputError
 from pcm_phm.scenarios.conditions import default_conditions
 
 condition_counts = _plans.condition_counts
@@ -31,9 +33,9 @@ def test_condition_counts_follow_shares() -> None:
 def test_feature_selection_plan_levels_span_new_to_jammed() -> None:
     plan = feature_selection_plan(levels=21, per_level=200, seed=3)
     occ = sorted({t.payload["occlusion"] for t in plan.tasks})
-    assert len(plan.tasks) == 4200 and len(occ) == 21
+    assert len(plan.tasks) == 5000 and len(occ) == 25  # 21 even levels and 4 in the hazard band
     assert occ[0] == 0.0 and occ[-1] == 1.0
-    assert [t.index for t in plan.tasks] == list(range(4200))
+    assert [t.index for t in plan.tasks] == list(range(5000))
     lo, hi = plan.extra_manifest["hazard_phi"]
     assert lo < plan.extra_manifest["phi_crit"] < hi
 
@@ -106,3 +108,22 @@ def test_healthy_max_fh_shortens_healthy_histories_only() -> None:
     bad = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 100.0}}  # < step_fh
     with pytest.raises(InputError, match="healthy_max_fh"):
         make_testing_plan(1, 1, seed=4, config=bad)
+
+
+def test_feature_selection_plan_refines_the_hazard_band() -> None:
+    """Issue 10: ``hazard_levels`` extra levels evenly across the hazard band, 200 simulations
+    each by default, after the even levels, whose tasks stay as without them."""
+    from pcm_phm.campaigns.plans import feature_selection_plan
+
+    plan = feature_selection_plan()
+    lo, hi = plan.extra_manifest["hazard_phi"]
+    occ = np.array([t.payload["occlusion"] for t in plan.tasks])
+    band = np.unique(occ[(occ >= lo - 1e-12) & (occ <= hi + 1e-12)])
+    assert len(band) == 5  # 0.90 of the even grid and the four refined levels
+    assert band[0] == pytest.approx(lo) and band[-1] == pytest.approx(hi)
+    assert all(np.sum(occ == b) == 200 for b in band)
+    plain = feature_selection_plan(config={"feature_selection": {"hazard_levels": 0}})
+    assert len(plan.tasks) == len(plain.tasks) + 4 * 200
+    assert [t.payload for t in plan.tasks[: len(plain.tasks)]] == [t.payload for t in plain.tasks]
+    with pytest.raises(InputError, match="hazard_levels"):
+        feature_selection_plan(config={"feature_selection": {"hazard_levels": -1}})

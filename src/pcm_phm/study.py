@@ -36,7 +36,13 @@ from pcm_phm.io import json_safe, write_json_atomic
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "study": {"seed": 0, "features": ["F_co", "F_AS"], "phme20_data": None},
-    "feature_selection": {"levels": 21, "per_level": 200, "duration_s": 2.0, "windows": 4},
+    "feature_selection": {
+        "levels": 21,
+        "per_level": 200,
+        "duration_s": 2.0,
+        "windows": 4,
+        "hazard_levels": 4,
+    },  # fmt: skip
     "testing": {  # the development fleet (master seed = study seed + 1)
         "histories": 50,
         "healthy_histories": 25,
@@ -73,7 +79,13 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "fault_study": {"enabled": False, "histories": 4, "filter_histories": 8},
 }
 QUICK_OVERRIDES: dict[str, Any] = {
-    "feature_selection": {"levels": 6, "per_level": 12, "duration_s": 0.5, "windows": 2},
+    "feature_selection": {
+        "levels": 6,
+        "per_level": 12,
+        "duration_s": 0.5,
+        "windows": 2,
+        "hazard_levels": 0,
+    },  # fmt: skip
     "testing": {
         "histories": 4,
         "healthy_histories": 3,

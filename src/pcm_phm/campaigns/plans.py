@@ -57,7 +57,16 @@ KIND_TEST = "testing"
 KIND_FAULT = "fault"
 _KIND_KEY = {KIND_FS: 1, KIND_TEST: 2, KIND_FAULT: 3}
 
-FS_DEFAULTS: dict[str, Any] = {"levels": 21, "per_level": 200, "duration_s": 2.0, "windows": 4}
+FS_DEFAULTS: dict[str, Any] = {
+    "levels": 21,
+    "per_level": 200,
+    "duration_s": 2.0,
+    "windows": 4,
+    # Extra levels evenly across the hazard band [phi_lo, phi_hi] (issue 10: the 21 even levels
+    # put one, 0.90, in the band where the prognosis' threshold and end of life are): the
+    # measurement model's table near critical then rests on 5 levels of 200 simulations each.
+    "hazard_levels": 4,
+}
 TEST_DEFAULTS: dict[str, Any] = {
     "histories": 50,
     "healthy_histories": 25,
@@ -187,15 +196,24 @@ def _section_config(
 def feature_selection_plan(
     levels: int = 21, per_level: int = 200, seed: int = 0, config: dict[str, Any] | None = None
 ) -> Plan:
-    """Plan of the feature-selection database (``levels`` x ``per_level`` simulations)."""
+    """Plan of the feature-selection database: ``levels`` occlusions evenly from 0 to 1 and
+    ``hazard_levels`` (config) more evenly across the hazard band, ``per_level`` simulations
+    each. The refined levels come after the even ones (level index ``levels``...), so the even
+    levels' tasks and seeds are those of a plan without them."""
     cfg = _section_config(
         "feature_selection", FS_DEFAULTS, config, seed, levels=(levels, 2), per_level=(per_level, 1)
     )
+    cfg["hazard_levels"] = _check_int(
+        "config.feature_selection.hazard_levels", cfg.get("hazard_levels", 0), 0
+    )
     params, conditions, _, _ = _context()
     counts = condition_counts(conditions, cfg["per_level"])
+    occlusions = [lev / (cfg["levels"] - 1) for lev in range(cfg["levels"])]
+    if cfg["hazard_levels"]:
+        lo, hi = _fleet_constants(params)["hazard_phi"]
+        occlusions += [float(x) for x in np.linspace(lo, hi, cfg["hazard_levels"])]
     tasks = []
-    for lev in range(cfg["levels"]):
-        occ = lev / (cfg["levels"] - 1)
+    for lev, occ in enumerate(occlusions):  # the refined levels follow the even ones
         k = 0
         for cname, cnt in counts.items():
             for _ in range(cnt):
