@@ -174,3 +174,48 @@ def test_bad_inputs_are_clear_errors(fs: pd.DataFrame) -> None:
         model.residuals(rec)
     with pytest.raises(InputError, match="records"):
         model.residuals(fs.drop(columns=["p_supply_pa"]).head(3))
+
+
+def test_fault_study_tables_from_a_diagnosis(
+    fs: pd.DataFrame, fleets: dict[str, pd.DataFrame], tmp_path: Path
+) -> None:
+    """The fault study's diagnosis outputs: per-fault signature detection with its interval,
+    the confusion matrix on the detected faulty histories (its counts add up to ``n``), the
+    fault-free histories' false abnormal count, the figure and the JSON layout."""
+    from pcm_phm.pcm.fault_study import (
+        diagnosis_frame,
+        isolation_summary,
+        plot_confusion,
+        signature_table,
+        table_to_json,
+        training_faults,
+    )
+
+    dg = Diagnoser.fit(fs, [(fleets["train"], False), (fleets["train_filter"], True)])
+    diag = pd.concat(
+        [diagnosis_frame(dg, fleets["test"], False, 100.0),
+         diagnosis_frame(dg, fleets["test_filter"], True, 100.0)], ignore_index=True,
+    )  # fmt: skip
+    assert set(diag["fault"]) == {*FAULTS, "none", "clogging"}
+    sig = signature_table(diag)
+    for r in sig.to_dict(orient="records"):
+        assert r["detection_rate_lo"] <= r["detection_rate"] <= r["detection_rate_hi"]
+        assert 0 <= r["n_isolated_correctly"] <= r["n_detected"] <= r["n_histories"]
+    assert sig.set_index("fault").loc["clogging", "component"] == "filter"
+    iso = isolation_summary(diag, dg.components)
+    assert sum(sum(r.values()) for r in iso["confusion"].values()) == iso["n"]
+    assert iso["n_correct"] == sum(r.get(t, 0) for t, r in iso["confusion"].items())
+    lo, hi = iso["accuracy_ci"]
+    assert lo <= iso["accuracy"] <= hi and iso["false_abnormal"]["n"] == 2
+    assert plot_confusion(iso, tmp_path / "c.png").stat().st_size > 1000
+    table = pd.DataFrame([{
+        "feature": "F_co", "fault": "none", "n_histories": 2, "n_alarms": 0,
+        "false_alarm_rate": 0.0, "false_alarm_rate_lo": 0.0, "false_alarm_rate_hi": 0.84,
+        "false_alarm_rate_upper95": 0.78, "n_alarms_before_onset": 0,
+    }])  # fmt: skip
+    out = table_to_json(table, {"onset_fh": 100.0}, None, sig, iso)
+    assert set(out["signature_detection"]) == set(sig["fault"]) and out["isolation"] is iso
+    # training: every default kind at other severities, plus a place the defaults lack (MRA2)
+    train = training_faults(FAULTS)
+    assert set(FAULTS) & set(train) == {"actuator_leak:mra2:2e-12"}
+    assert {f.partition(":")[0] for f in train} >= {f.partition(":")[0] for f in FAULTS}

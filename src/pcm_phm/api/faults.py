@@ -69,10 +69,11 @@ def run_fault_study(
         Fault-free clogging histories of the diagnosis' filter class, in the training and in
         the held-out fleet each (0: no diagnosis, no sensor validation).
     training_histories : int, optional
-        Histories per fault of the training fault database (default ``histories``): other
-        units, operating points and noise (seed ``seed + 1``) and, for the default faults, other
-        severities (:data:`pcm_phm.pcm.fault_study.TRAINING_FAULT_FRACTIONS`). The diagnosis is
-        fitted on it and scored on the held-out ``fault-db/`` once.
+        Histories per fault of the training fault database (default ``max(3, histories)``: a
+        fault mode needs 3 detected histories): other units, operating points and noise (seed
+        ``seed + 1``) and other severities, every default kind whatever ``faults`` holds
+        (:func:`pcm_phm.pcm.fault_study.training_faults`). The diagnosis is fitted on it and
+        scored on the held-out ``fault-db/`` once.
 
     Returns
     -------
@@ -101,8 +102,6 @@ def run_fault_study(
     from pcm_phm.io import json_safe, write_json_atomic
     from pcm_phm.pcm.diagnosis import Diagnoser
     from pcm_phm.pcm.fault_study import (
-        TRAINING_FAULT_FRACTIONS,
-        TRAINING_SENSOR_FRACTIONS,
         default_faults,
         diagnosis_frame,
         false_alarm_table,
@@ -111,6 +110,7 @@ def run_fault_study(
         plot_false_alarms,
         signature_table,
         table_to_json,
+        training_faults,
     )
 
     out = Path(out_dir)
@@ -127,7 +127,7 @@ def run_fault_study(
         or (filter_histories < 0)
     ):
         raise InputError("filter_histories", filter_histories, "an integer >= 0")
-    n_train = histories if training_histories is None else training_histories
+    n_train = max(3, histories) if training_histories is None else training_histories
     if isinstance(n_train, bool) or not isinstance(n_train, int) or n_train < 1:
         raise InputError("training_histories", training_histories, "an integer >= 1")
     specs = list(faults) if faults else default_faults()
@@ -152,10 +152,7 @@ def run_fault_study(
         t1 = time.perf_counter()
         # Training fleet: other units (seed + 1) and, for the default faults, other severities;
         # the held-out fault-db/ and filter-db/ are read once, for the reported figures.
-        train_specs = (
-            list(faults) if faults else default_faults(TRAINING_FAULT_FRACTIONS,
-                                                       TRAINING_SENSOR_FRACTIONS)
-        )  # fmt: skip
+        train_specs = training_faults(specs)
         builds = {
             "fault-db-training": fault_plan(train_specs, n_train, seed + 1),
             "filter-db-training": fault_plan([], filter_histories, seed + 1, clogging=True),

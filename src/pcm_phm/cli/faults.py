@@ -44,7 +44,7 @@ def register(subparsers: Any) -> None:
     )  # fmt: skip
     p.add_argument(
         "--training-histories", type=int_at_least(1), default=None, metavar="N",
-        help="histories per fault of the training fault database (default: --histories)",
+        help="histories per fault of the training fault database (default: max(3, --histories))",
     )  # fmt: skip
     add_overwrite(p, "an earlier faults.json and figure in --out")
     p.set_defaults(func=run, field_flags={"out_dir": "--out", "faults": "--fault"})

@@ -89,6 +89,17 @@ def default_faults(
     return out
 
 
+def training_faults(faults: Sequence[str]) -> list[str]:
+    """The training fault database's faults: every default kind at the training severities
+    (:data:`TRAINING_FAULT_FRACTIONS`, :data:`TRAINING_SENSOR_FRACTIONS`), so the classifier
+    knows every component whatever is studied, plus each fault of ``faults`` whose kind and
+    place the defaults lack, at its own severity."""
+    train = default_faults(TRAINING_FAULT_FRACTIONS, TRAINING_SENSOR_FRACTIONS)
+    known = {f.rpartition(":")[0] for f in train}
+    extra = [f for f in faults if f != "none" and f.rpartition(":")[0] not in known]
+    return [*train, *dict.fromkeys(extra)]
+
+
 def false_alarm_table(
     fs_features: pd.DataFrame,
     fault_features: pd.DataFrame,
