@@ -25,7 +25,7 @@ from pcm_phm.pcm.diagnosis import (
 CFG = {"fault": {"healthy_max_fh": 300.0, "onset_fh": 100.0, "duration_s": 0.3}}
 FAULTS = [
     "actuator_leak:mra2:2e-12",
-    "compensator_drift:1e6",
+    "compensator_drift:1e+06",  # as the plan writes it
     "sensor_bias:dp_hp_filter:20000",
     "sensor_bias:dp_orifice:-20000",
 ]
