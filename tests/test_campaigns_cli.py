@@ -131,17 +131,19 @@ def test_a_malformed_config_file_is_an_input_error(tmp_path, capsys):
 
 def test_tiny_feature_selection_build_resume_refuse_overwrite(tmp_path, capsys):
     out = str(tmp_path / "fs")
-    argv = ["database", "feature-selection", "--out", out, "--levels", "3", "--per-level", "2"]
+    argv = ["database", "feature-selection", "--out", out, "--levels", "3", "--per-level", "2",
+            "--hazard-levels", "1"]  # fmt: skip
     assert main([*argv, "--seed", "1", "--workers", "1", "--quiet"]) == 0
     records = load_records(out)
     for column in ("sim_id", "condition", "window", "occlusion", "degradation", "dp_hp_filter_pa"):
         assert column in records.columns
-    assert records.sim_id.nunique() == 3 * 2
+    assert records.sim_id.nunique() == 3 * 2 + 1 * 2  # and one level in the hazard band
     manifest = json.loads((tmp_path / "fs" / "manifest.json").read_text())
     assert manifest["complete"] and manifest["n_records"] == len(records)
     # the same seed on two processes and other chunks: the very same records
     out2 = str(tmp_path / "fs2")
-    argv2 = ["database", "feature-selection", "--out", out2, "--levels", "3", "--per-level", "2"]
+    argv2 = ["database", "feature-selection", "--out", out2, "--levels", "3", "--per-level", "2",
+             "--hazard-levels", "1"]  # fmt: skip
     assert main([*argv2, "--seed", "1", "--workers", "2", "--chunk-size", "4", "--quiet"]) == 0
     pd.testing.assert_frame_equal(load_records(out2), records)
     capsys.readouterr()

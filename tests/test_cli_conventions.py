@@ -123,7 +123,7 @@ def test_json_dash_is_stdout_everywhere(
     assert rc == 0 and {r["feature"] for r in json.loads(out)} >= {"F_co", "F_AS"}
     build = ["database", "feature-selection", "--out", "db", "--levels", "2", "--per-level", "1"]
     config = Path("c.toml")
-    config.write_text("[feature_selection]\nduration_s = 0.1\nwindows = 2\n")
+    config.write_text("[feature_selection]\nduration_s = 0.1\nwindows = 2\nhazard_levels = 0\n")
     assert _run([*build, "--workers", "1", "--quiet", "--config", str(config)], capsys)[0] == 0
     rc, out, _ = _run(["database", "info", "db", "--json", "-"], capsys)
     assert rc == 0 and json.loads(out)["kind"] == "feature-selection"

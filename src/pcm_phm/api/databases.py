@@ -66,6 +66,7 @@ def build_feature_selection_database(
     per_level: int = 200,
     seed: int = 0,
     config: dict[str, Any] | PathLike | None = None,
+    hazard_levels: int | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     overwrite: bool = False,
@@ -86,7 +87,10 @@ def build_feature_selection_database(
         Master seed; each simulation's seed derives from it.
     config : dict or path, optional
         Overrides: a TOML table (or file) with a ``[feature_selection]`` section
-        (``duration_s`` [s], ``windows``).
+        (``duration_s`` [s], ``windows``, ``hazard_levels``).
+    hazard_levels : int, optional
+        Extra levels evenly across the hazard band around the critical occlusion, ``per_level``
+        simulations each (default: the config's, else 4).
     {build_options}
 
     Returns
@@ -104,9 +108,12 @@ def build_feature_selection_database(
     """
     from pcm_phm.campaigns.plans import feature_selection_plan
 
-    plan = feature_selection_plan(
-        levels=levels, per_level=per_level, seed=seed, config=_config_table(config)
-    )
+    table = _config_table(config)
+    if hazard_levels is not None:
+        table = {**(table or {})}
+        table["feature_selection"] = {**table.get("feature_selection", {}),
+                                      "hazard_levels": hazard_levels}  # fmt: skip
+    plan = feature_selection_plan(levels=levels, per_level=per_level, seed=seed, config=table)
     return _build(
         plan, out_dir, workers=workers, scheduler=scheduler, overwrite=overwrite, quiet=quiet,
         chunk_size=chunk_size,

@@ -1,6 +1,6 @@
 """``pcm-phm database``: build the two simulation databases, or summarise one.
 
-- ``pcm-phm database feature-selection --out DIR [--levels 21] [--per-level 200] [--seed S]``
+- ``pcm-phm database feature-selection --out DIR [--levels 21] [--per-level 200] [--hazard-levels 4] [--seed S]``
 - ``pcm-phm database testing --out DIR [--histories 50] [--healthy-histories N] [--seed S]``
 - ``pcm-phm database info DIR [--json [FILE|-]]`` (``--json`` alone: stdout)
 
@@ -75,6 +75,10 @@ def register(subparsers: Any) -> None:
     )  # fmt: skip
     fs.add_argument("--levels", type=int_at_least(2), default=21, help="occlusion levels")
     fs.add_argument("--per-level", type=_positive_int, default=200, help="simulations per level")
+    fs.add_argument(
+        "--hazard-levels", type=int_at_least(0), default=None, metavar="N",
+        help="extra levels evenly across the hazard band (default: the config's, else 4)",
+    )  # fmt: skip
     _add_build_options(fs)
     fs.set_defaults(func=run_feature_selection)
 
@@ -129,8 +133,9 @@ def run_feature_selection(args: argparse.Namespace) -> int:
     from pcm_phm.api import build_feature_selection_database
 
     return _build(
-        args, build_feature_selection_database, levels=args.levels, per_level=args.per_level
-    )
+        args, build_feature_selection_database, levels=args.levels, per_level=args.per_level,
+        hazard_levels=args.hazard_levels,
+    )  # fmt: skip
 
 
 def run_testing(args: argparse.Namespace) -> int:
