@@ -11,7 +11,7 @@ from pcm_phm.cli import main
 
 @pytest.fixture(scope="session")
 def quick_study(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A quick study folder (``pcm-phm study --quick``, about 15 s), built once per session:
+    """A quick study folder (``pcm-phm study --quick``, about 30 s), built once per session:
     tests/test_study.py checks it, tests/test_maintenance_cli.py reads its fleets."""
     out = tmp_path_factory.mktemp("study") / "out"
     assert main(["study", "--quick", "--out", str(out), "--quiet", "--workers", "2"]) == 0

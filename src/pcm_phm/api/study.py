@@ -74,7 +74,7 @@ def run_study(
     config : path, optional
         Study configuration (TOML; sections in the README's Configuration).
     quick : bool, default False
-        A small version for smoke tests (about 15 s).
+        A small version for smoke tests (about 30 s, its fault stage included).
     workers : int, optional
         Local worker processes for the database builds; default every CPU.
     scheduler : str, optional
