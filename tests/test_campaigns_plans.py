@@ -127,3 +127,46 @@ def test_feature_selection_plan_refines_the_hazard_band() -> None:
     assert [t.payload for t in plan.tasks[: len(plain.tasks)]] == [t.payload for t in plain.tasks]
     with pytest.raises(InputError, match="hazard_levels"):
         feature_selection_plan(config={"feature_selection": {"hazard_levels": -1}})
+
+
+def test_simulated_motion_wear_agrees_with_the_closed_form() -> None:
+    """Issue 10, first step: Archard's law on a simulated snapshot's own speeds and supply
+    pressure against the closed form on the condition table's RMS speeds (two independent paths:
+    the command generator is built to those RMS speeds). Per condition within 15 %, the nominal
+    mix within 5 %; linear in the wear coefficient; one 1-s snapshot scatters by < 10 %."""
+    from pcm_phm.physics.params import default_params
+    from pcm_phm.scenarios.debris import (
+        DebrisModel,
+        captured_debris_rate,
+        simulated_debris_rate,
+        simulated_rate_table,
+    )
+    from pcm_phm.simulation import simulate
+
+    params, conds, model = default_params(), default_conditions(), DebrisModel()
+    table = simulated_rate_table(conds, params, model, seed=7, snapshots=4)
+    closed = {n: captured_debris_rate(c, params, model) for n, c in conds.items()}
+    for name in conds:
+        assert table[name] == pytest.approx(closed[name], rel=0.15), name
+    mix = [sum(conds[n].share * r[n] for n in conds) for r in (table, closed)]
+    assert mix[0] == pytest.approx(mix[1], rel=0.05)
+    res = simulate(0.0, conds["cruise"], 1.0, 3, params)
+    one = simulated_debris_rate(res, conds["cruise"], params, model)
+    assert simulated_debris_rate(res, conds["cruise"], params, model, 2.5) == pytest.approx(
+        2.5 * one
+    )
+    assert one == pytest.approx(table["cruise"], rel=0.10)
+
+
+def test_testing_plan_with_debris_from_the_simulated_motion() -> None:
+    from pcm_phm.campaigns.plans import testing_plan
+
+    plain = testing_plan(1, 0, seed=5)
+    sim = testing_plan(1, 0, seed=5, config={"testing": {"debris_source": "simulated"}})
+    k0, k1 = (p.extra_manifest["wear_coefficient"] for p in (plain, sim))
+    assert k1 == pytest.approx(k0, rel=0.10) and k1 != k0
+    eol = [float(p.run_task(p.tasks[0])["eol_fh"].iloc[0]) for p in (plain, sim)]
+    assert all(math.isfinite(e) for e in eol) and eol[1] == pytest.approx(eol[0], rel=0.25)
+    assert sim.config["debris_source"] == "simulated" and "debris_source" not in plain.config
+    with pytest.raises(InputError, match="debris_source"):
+        testing_plan(1, 0, config={"testing": {"debris_source": "measured"}})

@@ -42,6 +42,7 @@ from pcm_phm.scenarios.debris import (
     calibrate_wear_coefficient,
     captured_debris_rate,
     occlusion_from_debris,
+    simulated_rate_table,
 )
 from pcm_phm.scenarios.uncertainty import (
     UncertaintyModel,
@@ -76,6 +77,14 @@ TEST_DEFAULTS: dict[str, Any] = {
     "max_fh": 3000.0,
     "extra_fh_after_hazard": 20.0,
 }
+DEBRIS_SOURCES = ("closed_form", "simulated")
+"""``[testing] debris_source`` (issue 10, first step): ``"closed_form"`` (default) is Archard's
+law on the condition table's RMS speeds (:func:`~pcm_phm.scenarios.debris.captured_debris_rate`);
+``"simulated"`` on each unit's own simulated motion, one 1-s snapshot per condition
+(:func:`~pcm_phm.scenarios.debris.simulated_rate_table`), the wear coefficient calibrated on the
+nominal unit's simulated rates. Not the default until the study is re-balanced on it."""
+NOMINAL_RATE_SEED = 20261216  # seed of the nominal unit's simulated rate table (calibration)
+NOMINAL_SNAPSHOTS = 8  # its snapshots per condition (the table's scatter then about 1-2 %)
 FAULT_DEFAULTS: dict[str, Any] = {
     "step_fh": 10.0,
     "duration_s": 1.0,
@@ -313,9 +322,16 @@ def testing_plan(
             raise InputError(
                 "config.testing.healthy_max_fh", h, "a number of flight hours >= step_fh"
             )
+    source = cfg.get("debris_source", "closed_form")
+    if source not in DEBRIS_SOURCES:
+        raise InputError("config.testing.debris_source", source, f"one of {list(DEBRIS_SOURCES)}")
     params, conditions, _, debris = _context()
     consts = _fleet_constants(params)
-    k_wear = calibrate_wear_coefficient(conditions, params, debris, consts["phi_crit"])
+    nominal = (
+        simulated_rate_table(conditions, params, debris, NOMINAL_RATE_SEED, NOMINAL_SNAPSHOTS)
+        if source == "simulated" else None
+    )  # fmt: skip
+    k_wear = calibrate_wear_coefficient(conditions, params, debris, consts["phi_crit"], nominal)
     tasks = [
         Task(i, KIND_TEST, {"history_id": i, "healthy": i >= cfg["histories"]})
         for i in range(cfg["histories"] + cfg["healthy_histories"])
@@ -443,7 +459,13 @@ def history_trajectory(
     k_unit = plan.extra_manifest["wear_coefficient"] * math.exp(
         debris.wear_rel_std * rng.standard_normal()
     )
-    rates = np.array([captured_debris_rate(conditions[c], unit, debris, k_unit) for c in names])
+    if cfg.get("debris_source", "closed_form") == "simulated":  # this unit's own motion
+        table = simulated_rate_table(
+            conditions, unit, debris, int(rng.integers(2**63)), 1, 1.0, k_unit
+        )
+        rates = np.array([table[c] for c in names])
+    else:
+        rates = np.array([captured_debris_rate(conditions[c], unit, debris, k_unit) for c in names])
     noise = np.clip(1.0 + unc.speed_rel_std * rng.standard_normal(n_h), 0.0, None)
     vol = np.concatenate([[0.0], np.cumsum(rates[hours] * noise)])
     t = np.arange(n_h + 1, dtype=float)

@@ -20,12 +20,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq
 
 from pcm_phm.physics.params import PCMParams
 from pcm_phm.scenarios.conditions import NOMINAL_SUPPLY_PA, Condition
+
+if TYPE_CHECKING:  # pragma: no cover
+    from pcm_phm.simulation import SimulationResult
 
 SECONDS_PER_HOUR = 3600.0
 
@@ -74,6 +78,32 @@ def captured_debris_rate(
     return total * SECONDS_PER_HOUR * model.lp_pass_fraction * model.capture_efficiency
 
 
+def simulated_debris_rate(
+    result: SimulationResult,
+    condition: Condition,
+    params: PCMParams,
+    model: DebrisModel,
+    wear_coefficient: float = 1.0,
+    load_scale: float = 1.0,
+) -> float:
+    """Debris volume captured by the HP filter per flight hour [m^3/h] from a simulated snapshot:
+    Archard's law on the snapshot's own motion, the time mean of
+    ``k f_seal (p_s(t) + p_load) A_i |v_i(t)| / H`` over its samples, with the simulated actuator
+    speeds ``true_v_<a>_m_s`` and supply pressure ``true_p_supply_pa`` (the load pressure is the
+    condition's, scaled by ``load_scale``), then through the LP stage and the HP filter's capture
+    as :func:`captured_debris_rate`, which uses the condition table's RMS speeds instead."""
+    from pcm_phm.simulation import ACTUATORS
+
+    tr = result.truth
+    p_s = np.asarray(tr["true_p_supply_pa"], dtype=float)
+    total = 0.0
+    for i, (name, area) in enumerate(zip(ACTUATORS, params.actuators.area_m2, strict=True)):
+        v = np.abs(np.asarray(tr[f"true_v_{name}_m_s"], dtype=float))
+        force = model.seal_area_fraction * (p_s + condition.load_pressure_pa[i] * load_scale) * area
+        total += wear_coefficient * float(np.mean(force * v)) / model.hardness_pa
+    return total * SECONDS_PER_HOUR * model.lp_pass_fraction * model.capture_efficiency
+
+
 def occlusion_from_debris(
     volume_m3: float | np.ndarray, params: PCMParams, model: DebrisModel
 ) -> np.ndarray:
@@ -110,9 +140,52 @@ def nominal_debris_rate(
     return sum(c.share * captured_debris_rate(c, params, model) for c in conditions.values())
 
 
+def simulated_rate_table(
+    conditions: dict[str, Condition],
+    params: PCMParams,
+    model: DebrisModel,
+    seed: int | np.random.SeedSequence,
+    snapshots: int = 1,
+    duration_s: float = 1.0,
+    wear_coefficient: float = 1.0,
+) -> dict[str, float]:
+    """Condition -> captured debris per flight hour [m^3/h] of the PCM ``params`` from
+    ``snapshots`` simulated snapshots of ``duration_s`` each (:func:`simulated_debris_rate`,
+    averaged), a new filter, the condition's mean oil temperature. One 1-s snapshot's rate
+    scatters by 3-6 % (coefficient of variation over 8 seeds, nominal unit)."""
+    from pcm_phm.simulation import simulate
+
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    kids = seq.spawn(len(conditions) * snapshots)
+    out = {}
+    for j, (name, cond) in enumerate(conditions.items()):
+        rates = [
+            simulated_debris_rate(
+                simulate(0.0, cond, duration_s, kids[j * snapshots + r], params),
+                cond,
+                params,
+                model,
+                wear_coefficient,
+            )  # fmt: skip
+            for r in range(snapshots)
+        ]
+        out[name] = float(np.mean(rates))
+    return out
+
+
 def calibrate_wear_coefficient(
-    conditions: dict[str, Condition], params: PCMParams, model: DebrisModel, phi_crit: float
+    conditions: dict[str, Condition],
+    params: PCMParams,
+    model: DebrisModel,
+    phi_crit: float,
+    rates: dict[str, float] | None = None,
 ) -> float:
-    """Archard wear coefficient k [-] so that the nominal mix reaches ``phi_crit`` at the target."""
+    """Archard wear coefficient k [-] so that the nominal mix reaches ``phi_crit`` at the target.
+    ``rates``: the nominal unit's rate per condition at k = 1 [m^3/h] (default the closed form,
+    :func:`captured_debris_rate`; :func:`simulated_rate_table` for the simulated motion)."""
     v_crit = debris_for_occlusion(phi_crit, params, model)
-    return v_crit / (nominal_debris_rate(conditions, params, model) * model.target_eol_fh)
+    if rates is None:
+        per_fh = nominal_debris_rate(conditions, params, model)
+    else:
+        per_fh = sum(c.share * rates[name] for name, c in conditions.items())
+    return v_crit / (per_fh * model.target_eol_fh)
