@@ -130,7 +130,8 @@ def test_plausibility_flags_stuck_missing_and_out_of_range_readings() -> None:
     bad.loc[3, "t_oil_c"] = np.nan
     bad.loc[5, "p_supply_pa"] = 5.0e7  # above the 400 bar range
     m = implausible_records(bad)
-    assert m["dp_hp_filter"][10:].all() and not m["dp_hp_filter"][:10].any()
+    # causal: flagged from the 4th equal reading (record 13) on, when the run can be seen
+    assert m["dp_hp_filter"][13:].all() and not m["dp_hp_filter"][:13].any()
     assert m["oil_temperature"][3] and m["oil_temperature"].sum() == 1
     assert m["supply_pressure"][5] and m["supply_pressure"].sum() == 1
 

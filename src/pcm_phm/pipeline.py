@@ -224,6 +224,13 @@ class Pipeline:
         and, with a ``validator``, of the records the feature must not use."""
         return self._temperature_locked(fleet) | self.untrusted(fleet)
 
+    def _diagnose(self, fleet: pd.DataFrame) -> pd.DataFrame | None:
+        """The validator's diagnosis of ``fleet`` (None without a validator or records), computed
+        once per step and shared by the record mask and the alarm check."""
+        if self.validator is None or not len(fleet):
+            return None
+        return self.validator.diagnose(fleet)
+
     def _temperature_locked(self, fleet: pd.DataFrame) -> Any:
         import numpy as np
 
@@ -233,22 +240,26 @@ class Pipeline:
         t = fleet["t_oil_c"].to_numpy(dtype=float)
         return ~((t >= float(w[0])) & (t <= float(w[1])))
 
-    def untrusted(self, fleet: pd.DataFrame) -> Any:
+    def untrusted(self, fleet: pd.DataFrame, diagnosis: pd.DataFrame | None = None) -> Any:
         """Mask of the records the ``validator`` does not trust for this feature (all False
-        without one)."""
+        without one); ``diagnosis``: :meth:`_diagnose` of ``fleet`` (computed when omitted)."""
         import numpy as np
 
         if self.validator is None or not len(fleet):
             return np.zeros(len(fleet), dtype=bool)
-        return self.validator.untrusted(fleet, self.feature)
+        return self.validator.untrusted(fleet, self.feature, diagnosis)
 
     def detect(self, fleet: pd.DataFrame) -> DetectionResult:
         """Step ``detection``: the configured detector over every history of ``fleet`` (records
         inside the oil-temperature window and trusted by the ``validator``; with a validator,
         each alarm checked by the diagnosis, :meth:`~pcm_phm.pcm.diagnosis.Diagnoser.confirm`)."""
-        return self._detect(fleet[~self.locked_out(fleet)], fleet)
+        diag = self._diagnose(fleet)
+        kept = fleet[~(self._temperature_locked(fleet) | self.untrusted(fleet, diag))]
+        return self._detect(kept, fleet, diag)
 
-    def _detect(self, kept: pd.DataFrame, fleet: pd.DataFrame) -> DetectionResult:
+    def _detect(
+        self, kept: pd.DataFrame, fleet: pd.DataFrame, diagnosis: pd.DataFrame | None = None
+    ) -> DetectionResult:
         from dataclasses import replace
 
         from pcm_phm.detection import run_detection
@@ -260,7 +271,8 @@ class Pipeline:
         if self.validator is None:
             return det
         return replace(
-            det, per_history=self.validator.confirm(det.per_history, fleet, self.feature)
+            det,
+            per_history=self.validator.confirm(det.per_history, fleet, self.feature, diagnosis),
         )
 
     def prognose(
@@ -300,10 +312,11 @@ class Pipeline:
             return fn()
 
         run = step if step is not None else plain
-        untrusted = self.untrusted(fleet)
+        diag = self._diagnose(fleet)
+        untrusted = self.untrusted(fleet, diag)
         locked = self._temperature_locked(fleet) | untrusted
         kept = fleet[~locked]  # gated once here
-        det = run("detection", lambda: self._detect(kept, fleet))
+        det = run("detection", lambda: self._detect(kept, fleet, diag))
         summary = detection_summary(det.per_history, seed=self.config.seed)
         res = run("prognosis", lambda: self._prognose(kept, det, progress))
         summary["records_locked_out"] = int(locked.sum())

@@ -74,12 +74,12 @@ REFERENCE_FH = 100.0
 """A history's own reference: its first 100 fh (the fault database's onset is at 100 fh, after
 it; in service, the first 100 fh after a filter change or a repair)."""
 WINDOW_FH = 50.0
-"""Trailing window of a signature: 5 snapshots of 2 records at the databases' 10 fh step
-(chosen on the training fault database: 30 fh left the slopes too noisy, 100 fh delayed
-detection by as much)."""
+"""Trailing window of a signature: 5 snapshots of 2 records at the databases' 10 fh step (a
+design estimate, not tuned: enough records for a slope, short against a fault's onset)."""
 DETECTION_Z = 6.0
-"""Detection threshold on the largest scaled signature (chosen on the training fault database:
-no fault-free training history exceeds it twice in a row)."""
+"""Detection threshold on the largest scaled signature. On the default training fault fleet
+(seed 1, 4 fault-free histories, 64 snapshots) the largest value held at two snapshots in a row
+is 3.6; 6 leaves a margin of 1.65."""
 PERSISTENCE = 2
 """Consecutive snapshots above :data:`DETECTION_Z` that confirm a detection."""
 STUCK_RECORDS = 4
@@ -90,7 +90,10 @@ SHRINKAGE = 0.2
 six dimensions)."""
 RIDGE = 1.0e-4
 """Added to the classifier's covariance diagonal (a unit-vector component std of 0.01: below the
-0.03-0.04 between the laminar and the orifice leak's viscosity share, chosen on training)."""
+0.03-0.04 between the laminar and the orifice leak's viscosity share). Set, with the cumulative
+viscosity slope and the 50 fh training span, while exploring on fleets of seeds 0 and 101; seed 0
+is the default held-out seed, so the reported isolation figure comes from a fleet never looked at
+before (README, ``--seed 7``)."""
 
 SENSOR_COLUMNS = {
     "dp_hp_filter": ("dp_hp_filter_pa",),
@@ -469,12 +472,13 @@ class Diagnoser:
         ``"plausibility"`` when a sensor's reading went missing, out of range or stuck first:
         that sensor is the component, with probability 1)."""
         z = self.scaled_signatures(records)
-        det = first_detection(z, self.threshold, self.persistence)
+        det = first_detection(z, self.threshold, self.persistence).set_index("history_id")
         implausible = implausible_records(records)
         hist = records["history_id"].to_numpy()
         t_rec = records["time_fh"].to_numpy(float)
         out = []
-        for hid, t_det in zip(det["history_id"], det["detection_time_fh"], strict=True):
+        for hid in sorted(set(hist)):  # a history too short for a signature has no row in det
+            t_det = float(det["detection_time_fh"].get(hid, math.nan))
             row: dict[str, Any] = {"history_id": hid, "detection_time_fh": t_det,
                                    "component": "healthy", "probability": math.nan,
                                    "z_max": math.nan, "by": ""}  # fmt: skip
@@ -488,15 +492,6 @@ class Diagnoser:
             here = hist == hid
             for sensor, bad in implausible.items():
                 sel = here & bad
-                if sel.any() and not float(t_rec[sel].min()) >= row["detection_time_fh"]:
-                    row.update(detection_time_fh=float(t_rec[sel].min()),
-                               component=f"sensor:{sensor}", probability=1.0, by="plausibility")  # fmt: skip
-            out.append(row)
-        for hid in sorted(set(hist) - set(det["history_id"])):  # too short for a signature
-            row = {"history_id": hid, "detection_time_fh": math.nan, "component": "healthy",
-                   "probability": math.nan, "z_max": math.nan, "by": ""}  # fmt: skip
-            for sensor, bad in implausible.items():
-                sel = (hist == hid) & bad
                 if sel.any() and not float(t_rec[sel].min()) >= row["detection_time_fh"]:
                     row.update(detection_time_fh=float(t_rec[sel].min()),
                                component=f"sensor:{sensor}", probability=1.0, by="plausibility")  # fmt: skip
@@ -526,29 +521,12 @@ class Diagnoser:
                 bad |= (hist == hid) & (t >= float(t_det))
         return bad
 
-    def labels(self, records: pd.DataFrame) -> pd.DataFrame:
-        """The isolated component at every snapshot time of every history: columns
-        ``history_id``, ``time_fh``, ``abnormal`` (the largest scaled signature above the
-        threshold at :attr:`persistence` consecutive snapshots up to this one) and
-        ``component`` (``"healthy"`` when not abnormal)."""
-        z = self.scaled_signatures(records)
-        v = np.nan_to_num(z[list(SIGNATURES)].to_numpy(float))
-        above = np.max(np.abs(v), axis=1, initial=0.0) > self.threshold
-        run = np.zeros(len(z), dtype=int)
-        hid = z["history_id"].to_numpy()
-        for i in range(len(z)):
-            same = i > 0 and hid[i] == hid[i - 1]
-            run[i] = (run[i - 1] + 1 if same else 1) if above[i] else 0
-        abnormal = run >= self.persistence
-        comp = np.full(len(z), "healthy", dtype=object)
-        if abnormal.any():
-            idx, _ = self.classify(v[abnormal])
-            comp[abnormal] = [self.classes[int(i)].partition("/")[0] for i in idx]
-        return pd.DataFrame({"history_id": hid, "time_fh": z["time_fh"].to_numpy(float),
-                             "abnormal": abnormal, "component": comp})  # fmt: skip
-
     def confirm(
-        self, per_history: pd.DataFrame, records: pd.DataFrame, feature: str
+        self,
+        per_history: pd.DataFrame,
+        records: pd.DataFrame,
+        feature: str,
+        diagnosis: pd.DataFrame | None = None,
     ) -> pd.DataFrame:
         """Filter alarms of ``feature`` checked by the diagnosis. Each alarm of ``per_history``
         (a detection result's table) is held until the history's diagnosis is available (its
@@ -558,15 +536,13 @@ class Diagnoser:
         servovalves, the relief valve and the pump), else kept at that time. A confuser found
         after the alarm does not withdraw it (nothing is read after ``t``).
         ``degradation_at_detection`` is re-read at the new time where ``records`` hold
-        ``degradation``."""
+        ``degradation``. ``diagnosis``: :meth:`diagnose` of ``records`` (computed when
+        omitted)."""
         confusers = CONFUSERS.get(feature)
         if confusers is None:
             raise InputError("feature", feature, f"one of {sorted(CONFUSERS)}")
-        z = self.scaled_signatures(records)
-        avail = z.groupby("history_id")["time_fh"].apply(
-            lambda t: float(np.sort(t.to_numpy())[min(self.persistence, len(t)) - 1])
-        )
-        diag = self.diagnose(records).set_index("history_id")
+        avail = records.groupby("history_id")["time_fh"].apply(self._available_fh)
+        diag = (self.diagnose(records) if diagnosis is None else diagnosis).set_index("history_id")
         out = per_history.copy()
         t_new = []
         for hid, t in zip(out["history_id"], out["detection_time_fh"].to_numpy(float), strict=True):
@@ -587,6 +563,14 @@ class Diagnoser:
                 for h, t in zip(out["history_id"], out["detection_time_fh"], strict=True)
             ]
         return out
+
+    def _available_fh(self, t: pd.Series) -> float:
+        """When a history's diagnosis is first available: its :attr:`persistence`-th signature
+        time (the snapshots from ``reference_fh + window_fh`` after its start; its last record
+        when it has fewer)."""
+        times = np.unique(t.to_numpy(float))
+        sig = times[times >= times[0] + self.reference_fh + self.window_fh]
+        return float(sig[min(self.persistence, len(sig)) - 1]) if len(sig) else float(times[-1])
 
     def to_json(self) -> dict[str, Any]:
         """The fitted settings (scales, classes, rule) for ``faults.json``."""
@@ -630,14 +614,13 @@ def implausible_records(records: pd.DataFrame) -> dict[str, np.ndarray]:
 
 
 def _stuck(v: np.ndarray, hist: np.ndarray, n: int) -> np.ndarray:
-    """Records (sorted by history and time) ending or inside a run of ``n`` equal readings."""
+    """Records (sorted by history and time) that complete or continue a run of ``n`` equal
+    readings: a record is flagged from the ``n``-th equal reading on, when the run can be seen
+    (the run's first records are not flagged after the fact)."""
     out = np.zeros(len(v), dtype=bool)
-    if len(v) < n:
-        return out
     same = (v[1:] == v[:-1]) & (hist[1:] == hist[:-1])
     run = 0
     for i, s in enumerate(same, start=1):
         run = run + 1 if s else 0
-        if run >= n - 1:
-            out[i - n + 1 : i + 1] = True
+        out[i] = run >= n - 1
     return out
