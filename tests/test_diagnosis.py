@@ -17,6 +17,7 @@ from pcm_phm.pcm.diagnosis import (
     Diagnoser,
     ResidualModel,
     component_of,
+    group_of,
     implausible_records,
     signatures,
 )
@@ -113,6 +114,66 @@ def test_isolation_on_a_held_out_fleet_and_no_false_abnormal(
     assert (faulty["component"] == faulty["truth"]).sum() >= 7
     f = dg.diagnose(fleets["test_filter"])
     assert (f["component"] == "filter").sum() >= 2
+
+
+def test_the_trend_signature_tells_a_step_from_a_ramp(
+    fs: pd.DataFrame, fleets: dict[str, pd.DataFrame]
+) -> None:
+    """``d_filter_trend`` is the slope of ``log dP_f`` in time: a ΔP reading scaled by a constant
+    after the onset leaves it unchanged in every window past the step, exactly; one growing as
+    ``exp(k t)`` adds ``k`` times the window's length; the jump fades once the step is a
+    window old."""
+    model = ResidualModel.fit(fs)
+    recs = fleets["test"][fleets["test"]["fault"] == "none"]
+    recs = recs[recs["history_id"] == recs["history_id"].iloc[0]]
+    t = recs["time_fh"].to_numpy(float)
+    base = signatures(recs, model)
+    step, ramp = recs.copy(), recs.copy()
+    step.loc[t >= 100.0, "dp_hp_filter_pa"] *= 1.3
+    k_per_fh = 2.0e-3
+    ramp["dp_hp_filter_pa"] *= np.exp(k_per_fh * np.maximum(t - 100.0, 0.0))
+    s, r = signatures(step, model), signatures(ramp, model)
+    past = base["time_fh"].to_numpy() >= 100.0 + 50.0 + 10.0  # the window starts after the step
+    np.testing.assert_allclose(
+        s.loc[past, "d_filter_trend"], base.loc[past, "d_filter_trend"], atol=1e-12
+    )
+    np.testing.assert_allclose(
+        r.loc[past, "d_filter_trend"] - base.loc[past, "d_filter_trend"], k_per_fh * 50.0
+    )
+    later = base["time_fh"].to_numpy() >= 100.0 + 2 * 50.0 + 10.0
+    np.testing.assert_allclose(
+        s.loc[later, "d_filter_jump"], base.loc[later, "d_filter_jump"], atol=1e-12
+    )
+    np.testing.assert_allclose(s.loc[later, "d_filter"] - base.loc[later, "d_filter"], np.log(1.3))
+
+
+def test_isolation_waits_for_its_snapshots_and_masks_from_then(
+    fs: pd.DataFrame, fleets: dict[str, pd.DataFrame]
+) -> None:
+    """A signature isolation is made from the detection's snapshot and the next ones, and is
+    dated at the last of them; a sensor fault's records are untrusted from that date on, not
+    before (nothing is decided after the fact); leaks share one ambiguity group."""
+    dg = Diagnoser.fit(fs, [(fleets["train"], False), (fleets["train_filter"], True)])
+    test = fleets["test"]
+    d = dg.diagnose(test).set_index("history_id")
+    by_sig = d[d["by"] == "signature"]
+    assert len(by_sig) >= 4
+    z = dg.scaled_signatures(test)
+    for hid, row in by_sig.iterrows():
+        times = z.loc[z["history_id"] == hid, "time_fh"].to_numpy(float)
+        after = times[times >= row["detection_time_fh"]]
+        assert row["isolation_time_fh"] == after[min(dg.isolation_snapshots, len(after)) - 1]
+        assert row["isolation_time_fh"] > row["detection_time_fh"]
+    bad = dg.untrusted(test, "F_co", d.reset_index())
+    hist, t = test["history_id"].to_numpy(), test["time_fh"].to_numpy(float)
+    flagged = d[d["component"].isin(["sensor:dp_hp_filter", "sensor:dp_orifice"])]
+    assert len(flagged) >= 2
+    expect = np.zeros(len(test), dtype=bool)
+    for hid, row in flagged.iterrows():
+        expect |= (hist == hid) & (t >= row["isolation_time_fh"])
+    np.testing.assert_array_equal(bad, expect)
+    assert group_of("actuator") == group_of("relief_valve") != group_of("pump")
+    assert (d["group"] == [group_of(c) for c in d["component"]]).all()
 
 
 def test_plausibility_flags_stuck_missing_and_out_of_range_readings() -> None:

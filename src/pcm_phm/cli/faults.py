@@ -74,4 +74,10 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"isolation: {iso['accuracy']:.1%} [{lo:.1%}, {hi:.1%}] of {iso['n']} detected faults"
         )
+        if iso.get("group_accuracy") is not None:
+            glo, ghi = iso["group_accuracy_ci"]
+            print(
+                f"isolation to ambiguity groups (servovalve or relief-seat leak as one): "
+                f"{iso['group_accuracy']:.1%} [{glo:.1%}, {ghi:.1%}]"
+            )
     return 0

@@ -27,15 +27,19 @@ records of ``(t - window_fh, t]`` against the history's reference (its first ``r
 low flow: a negative slope; clogging and a gain error do not); ``d_flow_viscosity``, the change
 of the slope of ``r_flow`` against ``p_s/mu_th`` over every record since the reference (a
 servovalve's laminar leak grows as the oil thins, a relief-seat orifice leak hardly does; the
-longer span gives the temperature spread this needs); and ``d_filter_jump``, the change of ``r_filter``
-against the window just before (a sensor fault is a step, clogging a trend). Nothing at ``t``
-reads a record after ``t``.
+longer span gives the temperature spread this needs); ``d_filter_jump``, the change of ``r_filter``
+against the window just before (a sensor fault is a step, clogging a trend); and
+``d_filter_trend``, the slope of ``r_filter`` against time within the window times its length
+(zero once a step is inside the window's past, the window's growth for clogging). Nothing at
+``t`` reads a record after ``t``.
 
 Each signature is scaled by its spread on fault-free training histories. **Detection**: the
 largest scaled signature above :data:`DETECTION_Z` at :data:`PERSISTENCE` consecutive snapshots.
-**Isolation**: a Gaussian classifier on the direction of the scaled signature vector (its unit
-vector: the severity changes the length, the component the direction), one mean and one shrunk
-covariance per component, fitted on a training fault database and scored on a held-out one
+**Isolation**: a Gaussian classifier on the directions of the scaled signature vectors (unit
+vectors: the severity changes the length, the component the direction) of the
+:data:`ISOLATION_SNAPSHOTS` snapshots from the detection on, scored together: one mean per
+snapshot lag (a step's jump fades over the next window, a clogging filter's keeps growing) and
+one shrunk covariance per fault mode, fitted on a training fault database and scored on a held-out one
 (other units, operating points, noise and severities). Components (:func:`component_of`) are
 what a maintainer replaces: ``filter``, ``actuator`` (a servovalve/piston leak; the four
 actuators share the supply and return lines and no per-actuator pressure is measured, so which
@@ -69,6 +73,7 @@ SIGNATURES = (
     "d_filter_slope",
     "d_flow_viscosity",
     "d_filter_jump",
+    "d_filter_trend",
 )
 REFERENCE_FH = 100.0
 """A history's own reference: its first 100 fh (the fault database's onset is at 100 fh, after
@@ -85,13 +90,20 @@ PERSISTENCE = 2
 STUCK_RECORDS = 4
 """A sensor reading repeated exactly over this many records is stuck (2 snapshots: the window
 mean of a live sensor with its noise never repeats to the last digit)."""
+ISOLATION_SNAPSHOTS = 6
+"""Snapshots from the detection on whose signatures are classified together; the isolation is
+available at the last of them, one window (50 fh) after the detection. Chosen by cross-fitting
+on training fleets only (fit on the seed-1 training fleet, score the seed-8 one, and back, plus
+the already-explored seed-0 fleet): 1 snapshot isolated 139/179 and 124/146, 3 gave 148 and
+136, 6 gave 150 and 137, 10 gave 155 and 133; 6 is as good as 10 and isolates 30 fh sooner.
+The held-out figure (README) comes from a fleet of a seed never used while choosing it."""
 SHRINKAGE = 0.2
 """Covariance shrinkage of the classifier towards its diagonal (a few dozen samples per class in
 six dimensions)."""
 RIDGE = 1.0e-4
 """Added to the classifier's covariance diagonal (a unit-vector component std of 0.01: below the
 0.03-0.04 between the laminar and the orifice leak's viscosity share). Set, with the cumulative
-viscosity slope and the 50 fh training span, while exploring on fleets of seeds 0 and 101; seed 0
+viscosity slope, while exploring on fleets of seeds 0 and 101; seed 0
 is the default held-out seed, so the reported isolation figure comes from a fleet never looked at
 before (README, ``--seed 7``)."""
 
@@ -123,6 +135,21 @@ CONFUSERS = {
 """Feature -> the components whose faults move it without clogging: its sensors and, for the
 LVDT-flow features, the leaks that add unmeasured flow and the pump (the fault study's false-alarm
 matrix: F_AS alarms under servovalve and relief-seat leaks and a compensator drift)."""
+ISOLATION_GROUPS = {"actuator": "internal_leak", "relief_valve": "internal_leak"}
+"""Component -> its structural ambiguity group (the rest are their own group). A servovalve's
+internal leak and a relief-valve seat leak are both a supply -> return conductance downstream of
+the orifice: the servovalve's is laminar by its law, and the seat's small leakage area gives a
+flow number far below the valve's critical one, where the orifice law ``Cd A sqrt(2 dp/rho)``
+with ``Cd ∝ lambda`` is laminar too (``Q ∝ A D_h dp / mu``). No measured pressure or flow
+tells them apart; only the seat's departure from the laminar limit at its largest leaks does
+(the training classes' mean directions differ by 0.03 in their viscosity share)."""
+
+
+def group_of(component: str) -> str:
+    """The ambiguity group of an isolated ``component`` (:data:`ISOLATION_GROUPS`)."""
+    return ISOLATION_GROUPS.get(component, component)
+
+
 _RANGE_SPEC = {  # record column -> params.toml sensor whose calibrated range bounds it
     "dp_hp_filter_pa": "dp_hp_filter",
     "dp_orifice_pa": "dp_orifice",
@@ -310,11 +337,12 @@ def signatures(
     for hid, g in res.groupby("history_id", sort=True):
         g = g.sort_values("time_fh", kind="stable")
         t = g["time_fh"].to_numpy()
-        t0 = t[0]
+        t0, tw = t[0], t
         in_ref = t < t0 + reference_fh
         ref = _stats(g, in_ref)
         for tk in np.unique(t[t >= t0 + reference_fh + window_fh]):
-            tail = _stats(g, (t > tk - window_fh) & (t <= tk))
+            in_tail = (t > tk - window_fh) & (t <= tk)
+            tail = _stats(g, in_tail)
             prev = _stats(g, (t > tk - 2 * window_fh) & (t <= tk - window_fh))
             since = _stats(g, ~in_ref & (t <= tk))  # every record since the reference
             d = tail - ref
@@ -323,6 +351,7 @@ def signatures(
                 "history_id": hid, "time_fh": float(tk),
                 **dict(zip(SIGNATURES[:5], d.tolist(), strict=True)),
                 "d_filter_jump": float(tail[0] - prev[0]),
+                "d_filter_trend": window_fh * _slope(tw[in_tail], g["r_filter"].to_numpy()[in_tail]),
             })  # fmt: skip
     cols = ["history_id", "time_fh", *SIGNATURES]
     return pd.DataFrame(rows, columns=cols)
@@ -361,13 +390,14 @@ class Diagnoser:
     model: ResidualModel
     scale: np.ndarray
     classes: tuple[str, ...]
-    means: np.ndarray  # (classes, signatures) mean unit direction
+    means: np.ndarray  # (classes, lags, signatures) mean unit direction per snapshot lag
     precisions: np.ndarray  # (classes, signatures, signatures)
     log_dets: np.ndarray
     threshold: float = DETECTION_Z
     persistence: int = PERSISTENCE
     reference_fh: float = REFERENCE_FH
     window_fh: float = WINDOW_FH
+    isolation_snapshots: int = ISOLATION_SNAPSHOTS
 
     @classmethod
     def fit(
@@ -378,6 +408,7 @@ class Diagnoser:
         persistence: int = PERSISTENCE,
         reference_fh: float = REFERENCE_FH,
         window_fh: float = WINDOW_FH,
+        isolation_snapshots: int = ISOLATION_SNAPSHOTS,
     ) -> Diagnoser:
         """Fit on ``fs_records`` and the training fault databases ``training``: pairs of
         (records with a ``fault`` column, whether their filters clog). Scales: the median
@@ -418,27 +449,31 @@ class Diagnoser:
         det = first_detection(z, threshold, persistence).set_index("history_id")
         t_det = det["detection_time_fh"].reindex(z["history_id"]).to_numpy(float)
         tz = z["time_fh"].to_numpy(float)
-        after = ok & np.isfinite(t_det) & (tz >= t_det) & (tz <= t_det + window_fh)
+        after = ok & np.isfinite(t_det) & (tz >= t_det)
         after &= (z["component"] != "healthy").to_numpy()
-        modes_of = z.loc[after, "mode"].to_numpy()
-        u = _direction(z.loc[after, list(SIGNATURES)].to_numpy(float))
-        n_det = z.loc[after].groupby("mode")["history_id"].nunique()
-        modes = tuple(sorted(c for c, n in n_det.items() if n >= 3))
+        k_lag = int(isolation_snapshots)
+        seqs: dict[str, list[np.ndarray]] = {}
+        for (_, mode), g in z[after].groupby(["history_id", "mode"], sort=True):
+            u = _direction(g.sort_values("time_fh")[list(SIGNATURES)].to_numpy(float)[:k_lag])
+            if len(u) == k_lag:
+                seqs.setdefault(str(mode), []).append(u)
+        modes = tuple(sorted(c for c, v in seqs.items() if len(v) >= 3))
         if len({m.partition("/")[0] for m in modes}) < 2:
-            raise InputError("training", list(n_det.index), "at least two detected components")
+            raise InputError("training", sorted(seqs), "at least two detected components")
         k = len(SIGNATURES)
         means, precs, logdets = [], [], []
         for c in modes:
-            uc = u[modes_of == c]
+            uc = np.stack(seqs[c])  # (histories, lags, signatures)
             m = uc.mean(axis=0)
-            cov = np.cov(uc, rowvar=False) if len(uc) > 1 else np.eye(k) * 1e-2
+            dev = (uc - m).reshape(-1, k)
+            cov = dev.T @ dev / max(len(dev) - k_lag, 1)
             cov = (1 - SHRINKAGE) * cov + SHRINKAGE * np.diag(np.diag(cov)) + RIDGE * np.eye(k)
             means.append(m)
             precs.append(np.linalg.inv(cov))
             logdets.append(float(np.linalg.slogdet(cov)[1]))
         return cls(
             model, scale, modes, np.array(means), np.array(precs), np.array(logdets),
-            float(threshold), int(persistence), float(reference_fh), float(window_fh),
+            float(threshold), int(persistence), float(reference_fh), float(window_fh), k_lag,
         )  # fmt: skip
 
     def scaled_signatures(self, records: pd.DataFrame) -> pd.DataFrame:
@@ -452,22 +487,25 @@ class Diagnoser:
         """The components the classifier isolates (its modes' components)."""
         return tuple(dict.fromkeys(m.partition("/")[0] for m in self.classes))
 
-    def classify(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def classify(self, z: np.ndarray) -> tuple[int, float]:
         """Mode index (into :attr:`classes`, ``component/kind``) and its posterior probability
-        (equal priors over the modes) of each row of scaled signatures ``z``."""
-        u = _direction(np.atleast_2d(np.asarray(z, float)))
-        d = u[:, None, :] - self.means[None, :, :]
-        maha = np.einsum("nci,cij,ncj->nc", d, self.precisions, d)
-        ll = -0.5 * (maha + self.log_dets[None, :])
-        ll -= ll.max(axis=1, keepdims=True)
-        p = np.exp(ll)
-        p /= p.sum(axis=1, keepdims=True)
-        idx = np.argmax(p, axis=1)
-        return idx, p[np.arange(len(idx)), idx]
+        (equal priors over the modes) of a sequence of scaled signatures ``z`` (rows: the
+        snapshots from the detection on, at most :attr:`isolation_snapshots`; each row scored
+        against its lag's class mean, the log-likelihoods summed)."""
+        u = _direction(np.atleast_2d(np.asarray(z, float))[: self.isolation_snapshots])
+        d = u[None, :, :] - self.means[:, : len(u), :]
+        maha = np.einsum("cli,cij,clj->c", d, self.precisions, d)
+        ll = -0.5 * (maha + len(u) * self.log_dets)
+        p = np.exp(ll - ll.max())
+        p /= p.sum()
+        idx = int(np.argmax(p))
+        return idx, float(p[idx])
 
     def diagnose(self, records: pd.DataFrame) -> pd.DataFrame:
-        """Per history: ``detection_time_fh`` (NaN: nothing abnormal), the isolated
-        ``component`` at that time (``"healthy"`` if none) and its ``probability``, the largest
+        """Per history: ``detection_time_fh`` (NaN: nothing abnormal), the ``component``
+        isolated from the signatures of the :attr:`isolation_snapshots` snapshots from the
+        detection on (``"healthy"`` if none; the last of them is ``isolation_time_fh``), its
+        ``probability``, its maintenance ``group`` (:data:`ISOLATION_GROUPS`), the largest
         scaled signature ``z_max`` at detection and ``by`` (``"signature"``, or
         ``"plausibility"`` when a sensor's reading went missing, out of range or stuck first:
         that sensor is the component, with probability 1)."""
@@ -480,21 +518,24 @@ class Diagnoser:
         for hid in sorted(set(hist)):  # a history too short for a signature has no row in det
             t_det = float(det["detection_time_fh"].get(hid, math.nan))
             row: dict[str, Any] = {"history_id": hid, "detection_time_fh": t_det,
-                                   "component": "healthy", "probability": math.nan,
-                                   "z_max": math.nan, "by": ""}  # fmt: skip
+                                   "isolation_time_fh": t_det, "component": "healthy",
+                                   "probability": math.nan, "z_max": math.nan, "by": ""}  # fmt: skip
             if math.isfinite(t_det):
-                g = z[(z["history_id"] == hid) & (z["time_fh"] == t_det)]
+                g = z[(z["history_id"] == hid) & (z["time_fh"] >= t_det)].sort_values("time_fh")
+                g = g.iloc[: self.isolation_snapshots]
                 v = np.nan_to_num(g[list(SIGNATURES)].to_numpy(float))
                 idx, p = self.classify(v)
-                row.update(component=self.classes[int(idx[0])].partition("/")[0],
-                           probability=float(p[0]), z_max=float(np.max(np.abs(v))),
-                           by="signature")  # fmt: skip
+                row.update(isolation_time_fh=float(g["time_fh"].iloc[-1]),
+                           component=self.classes[idx].partition("/")[0], probability=p,
+                           z_max=float(np.max(np.abs(v[0]))), by="signature")  # fmt: skip
             here = hist == hid
             for sensor, bad in implausible.items():
                 sel = here & bad
-                if sel.any() and not float(t_rec[sel].min()) >= row["detection_time_fh"]:
-                    row.update(detection_time_fh=float(t_rec[sel].min()),
+                if sel.any() and not float(t_rec[sel].min()) >= row["isolation_time_fh"]:
+                    t_bad = float(t_rec[sel].min())
+                    row.update(detection_time_fh=t_bad, isolation_time_fh=t_bad,
                                component=f"sensor:{sensor}", probability=1.0, by="plausibility")  # fmt: skip
+            row["group"] = group_of(row["component"])
             out.append(row)
         return pd.DataFrame(out)
 
@@ -502,8 +543,9 @@ class Diagnoser:
         self, records: pd.DataFrame, feature: str, diagnosis: pd.DataFrame | None = None
     ) -> np.ndarray:
         """Mask of the records ``feature`` must not use: every record of a history from the
-        time a fault of one of the feature's sensors is found (:meth:`diagnose`: by its
-        residual signature, or by a missing, out-of-range or stuck reading) on; nothing later
+        time a fault of one of the feature's sensors is isolated (:meth:`diagnose`
+        ``isolation_time_fh``: by its residual signatures, or by a missing, out-of-range or
+        stuck reading) on; nothing later
         reads as valid again without a repair. ``diagnosis``: :meth:`diagnose` of ``records``
         (computed when omitted)."""
         sensors = FEATURE_SENSORS.get(feature)
@@ -514,11 +556,11 @@ class Diagnoser:
         hist = records["history_id"].to_numpy()
         t = records["time_fh"].to_numpy(float)
         bad = np.zeros(len(records), dtype=bool)
-        for hid, t_det, comp in diag[["history_id", "detection_time_fh", "component"]].itertuples(
+        for hid, t_iso, comp in diag[["history_id", "isolation_time_fh", "component"]].itertuples(
             index=False
         ):
             if comp in flagged:
-                bad |= (hist == hid) & (t >= float(t_det))
+                bad |= (hist == hid) & (t >= float(t_iso))
         return bad
 
     def confirm(
@@ -530,11 +572,12 @@ class Diagnoser:
     ) -> pd.DataFrame:
         """Filter alarms of ``feature`` checked by the diagnosis. Each alarm of ``per_history``
         (a detection result's table) is held until the history's diagnosis is available (its
-        :attr:`persistence`-th signature: the reference plus one window), then withdrawn if
-        by then the diagnosis has isolated a component that moves this feature without
-        clogging (:data:`CONFUSERS`: its own sensors; for the LVDT-flow features also the
+        :attr:`persistence`-th signature: the reference plus one window) and, when the
+        diagnosis has found the history abnormal by then, until its isolation (the
+        :attr:`isolation_snapshots`-th snapshot from the detection); then withdrawn if the
+        isolated component moves this feature without clogging (:data:`CONFUSERS`: its own sensors; for the LVDT-flow features also the
         servovalves, the relief valve and the pump), else kept at that time. A confuser found
-        after the alarm does not withdraw it (nothing is read after ``t``).
+        after the alarm's hold does not withdraw it (nothing is read after ``t``).
         ``degradation_at_detection`` is re-read at the new time where ``records`` hold
         ``degradation``. ``diagnosis``: :meth:`diagnose` of ``records`` (computed when
         omitted)."""
@@ -551,8 +594,11 @@ class Diagnoser:
                 continue
             t_c = max(t, float(avail.get(hid, t)))
             comp = diag["component"].get(hid, "healthy")
-            t_d = float(diag["detection_time_fh"].get(hid, math.nan))
-            t_new.append(math.nan if comp in confusers and t_d <= t_c else t_c)
+            if not float(diag["detection_time_fh"].get(hid, math.nan)) <= t_c:
+                t_new.append(t_c)  # nothing abnormal by then: the alarm stands
+                continue
+            t_c = max(t_c, float(diag["isolation_time_fh"].get(hid, t_c)))  # wait for it
+            t_new.append(math.nan if comp in confusers else t_c)
         out["detection_time_fh"] = t_new
         out["alarmed"] = np.isfinite(out["detection_time_fh"].to_numpy(float))
         if "degradation" in records.columns and "degradation_at_detection" in out.columns:
@@ -583,6 +629,7 @@ class Diagnoser:
             "persistence": self.persistence,
             "reference_fh": self.reference_fh,
             "window_fh": self.window_fh,
+            "isolation_snapshots": self.isolation_snapshots,
         }
 
 

@@ -200,10 +200,19 @@ def signature_table(diag: pd.DataFrame) -> pd.DataFrame:
 def isolation_summary(diag: pd.DataFrame, classes: Sequence[str]) -> dict[str, Any]:
     """Isolation on the detected faulty histories of :func:`diagnosis_frame` rows (truth not
     ``"healthy"``): ``accuracy`` with its Clopper–Pearson 95 % ``accuracy_ci``, ``n``,
-    ``classes`` and ``confusion`` (true component -> isolated component -> count); and the
-    fault-free healthy histories wrongly found abnormal (``false_abnormal``)."""
+    ``classes`` and ``confusion`` (true component -> isolated component -> count); the same to
+    the structural ambiguity groups (:data:`pcm_phm.pcm.diagnosis.ISOLATION_GROUPS`: a
+    servovalve and a relief-seat leak are one group), ``group_accuracy``, ``group_accuracy_ci``,
+    ``group_n_correct``; and the fault-free healthy histories wrongly found abnormal
+    (``false_abnormal``)."""
+    from pcm_phm.pcm.diagnosis import group_of
+
     d = diag[diag["detected"] & (diag["truth"] != "healthy")]
     n, k = len(d), int((d["component"] == d["truth"]).sum())
+    kg = sum(
+        group_of(str(t)) == group_of(str(c))
+        for t, c in zip(d["truth"], d["component"], strict=True)
+    )
     confusion: dict[str, dict[str, int]] = {}
     for tc, pc in zip(d["truth"].astype(str), d["component"].astype(str), strict=True):
         row = confusion.setdefault(tc, {})
@@ -214,6 +223,8 @@ def isolation_summary(diag: pd.DataFrame, classes: Sequence[str]) -> dict[str, A
     return {
         "accuracy": k / n if n else None, "accuracy_ci": list(clopper_pearson(k, n)) if n else None,
         "n": n, "n_correct": k, "classes": list(classes), "confusion": confusion,
+        "group_accuracy": kg / n if n else None,
+        "group_accuracy_ci": list(clopper_pearson(kg, n)) if n else None, "group_n_correct": kg,
         "false_abnormal": {"n": len(none), "detected": k0,
                            "rate_ci": list(clopper_pearson(k0, len(none))) if len(none) else None},
     }  # fmt: skip

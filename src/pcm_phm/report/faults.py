@@ -187,6 +187,11 @@ def _isolation(data: Mapping[str, Any]) -> dict[str, Any] | None:
     of = f" of {n} detected faulty histories" if isinstance(n, int) else ""
     out: dict[str, Any] = {
         "accuracy": f"{text}{of}" if acc is not None else "",
+        "group_accuracy": (
+            format_with_interval(gacc, iso.get("group_accuracy_ci"), "percent")
+            if (gacc := _number(iso.get("group_accuracy"))) is not None
+            else ""
+        ),
         "classes": ", ".join(str(c) for c in iso.get("classes", []) if isinstance(c, str)),
         "filter": "",
         "reference": "",
