@@ -20,6 +20,7 @@ so records do not depend on the executor or the number of workers.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -83,6 +84,15 @@ law on the condition table's RMS speeds (:func:`~pcm_phm.scenarios.debris.captur
 ``"simulated"`` on each unit's own simulated motion, one 1-s snapshot per condition
 (:func:`~pcm_phm.scenarios.debris.simulated_rate_table`), the wear coefficient calibrated on the
 nominal unit's simulated rates. Not the default until the study is re-balanced on it."""
+USAGES = ("conditions", "missions")
+"""``[testing] usage``: ``"conditions"`` (default) draws an independent flight condition for every
+hour; ``"missions"`` flies each unit's missions, its wear from the simulated motion of every
+phase (:mod:`pcm_phm.scenarios.usage`), monitoring snapshots at ``monitoring_points``."""
+MONITORING_POINTS = ("ground_run", "in_flight")
+"""Where a mission fleet's monitoring snapshots are taken, each step (all by default):
+``ground_run``, the flight's pre-flight ground run (a repeatable condition, what a real
+monitor would use); ``in_flight``, an airborne phase at a random instant of the flight."""
+NOMINAL_PHASE_SNAPSHOTS = 4  # the nominal unit's snapshots per phase (mission calibration)
 NOMINAL_RATE_SEED = 20261216  # seed of the nominal unit's simulated rate table (calibration)
 NOMINAL_SNAPSHOTS = 8  # its snapshots per condition (the table's scatter then about 1-2 %)
 FAULT_DEFAULTS: dict[str, Any] = {
@@ -251,10 +261,12 @@ def _snapshot(
     unc: UncertaintyModel,
     sensor_offsets: dict[str, float] | None = None,
     faults: list[Any] | None = None,
+    mission: dict[str, Any] | None = None,
 ) -> SimulationResult:
     """One snapshot of the PCM ``unit`` with the true fluid law ``fluid`` in ``cond``: its
     operating point (oil temperature, speed and load scales) drawn from ``s_op``, the commands
-    and sensor noise from ``s_sim``."""
+    and sensor noise from ``s_sim``. ``mission``: ``mission``, ``phase``, ``pilot_intensity``
+    and ``environment_intensity`` of a mission fleet's snapshot (``cond`` is then the phase's)."""
     op = sample_operating_point(cond, unc, np.random.default_rng(s_op))
     return simulate(
         occlusion,
@@ -268,6 +280,7 @@ def _snapshot(
         load_scale=op.load_scale,
         sensor_offsets=sensor_offsets,
         faults=faults,
+        **(mission or {}),
     )
 
 
@@ -325,13 +338,29 @@ def testing_plan(
     source = cfg.get("debris_source", "closed_form")
     if source not in DEBRIS_SOURCES:
         raise InputError("config.testing.debris_source", source, f"one of {list(DEBRIS_SOURCES)}")
+    usage = cfg.get("usage", "conditions")
+    if usage not in USAGES:
+        raise InputError("config.testing.usage", usage, f"one of {list(USAGES)}")
     params, conditions, _, debris = _context()
     consts = _fleet_constants(params)
-    nominal = (
-        simulated_rate_table(conditions, params, debris, NOMINAL_RATE_SEED, NOMINAL_SNAPSHOTS)
-        if source == "simulated" else None
-    )  # fmt: skip
-    k_wear = calibrate_wear_coefficient(conditions, params, debris, consts["phi_crit"], nominal)
+    if usage == "missions":
+        points = cfg.setdefault("monitoring_points", list(MONITORING_POINTS))
+        if (
+            not isinstance(points, list | tuple) or not points
+            or len(set(points)) != len(points) or not set(points) <= set(MONITORING_POINTS)
+        ):  # fmt: skip
+            raise InputError(
+                "config.testing.monitoring_points", points,
+                f"a non-empty list of distinct points of {list(MONITORING_POINTS)}",
+            )  # fmt: skip
+        cfg["monitoring_points"] = list(points)
+        k_wear = _mission_wear_coefficient(float(consts["phi_crit"]))
+    else:
+        nominal = (
+            simulated_rate_table(conditions, params, debris, NOMINAL_RATE_SEED, NOMINAL_SNAPSHOTS)
+            if source == "simulated" else None
+        )  # fmt: skip
+        k_wear = calibrate_wear_coefficient(conditions, params, debris, consts["phi_crit"], nominal)
     tasks = [
         Task(i, KIND_TEST, {"history_id": i, "healthy": i >= cfg["histories"]})
         for i in range(cfg["histories"] + cfg["healthy_histories"])
@@ -344,9 +373,33 @@ def testing_plan(
         "package_version": __version__,
         "debris": asdict(debris),
     }
+    if usage == "missions":
+        full["missions_table"] = hashlib.sha256(
+            resources.files("pcm_phm.scenarios").joinpath("missions.toml").read_bytes()
+        ).hexdigest()[:16]
     extra = {**consts, "wear_coefficient": k_wear,
              "critical_degradation": critical_degradation_spread(params, consts["phi_crit"])}  # fmt: skip
     return Plan(KIND_TEST, full, seed, tasks, extra)
+
+
+@functools.lru_cache(maxsize=4)
+def _mission_wear_coefficient(phi_crit: float) -> float:
+    """Archard coefficient [-] with which the nominal unit (nominal parameters, pilot and
+    environment intensities 1) flying the fleet's nominal mission mix reaches ``phi_crit`` at
+    the debris model's ``target_eol_fh``: its phases' simulated rates at k = 1
+    (:data:`NOMINAL_PHASE_SNAPSHOTS` snapshots each, seed :data:`NOMINAL_RATE_SEED`)."""
+    from pcm_phm.scenarios.debris import debris_for_occlusion
+    from pcm_phm.scenarios.missions import UnitUsage, default_missions
+    from pcm_phm.scenarios.usage import nominal_mission_rate, phase_rate_table
+
+    params, conditions, _, debris = _context()
+    lib = default_missions()
+    nominal = UnitUsage(dict(lib.fleet.mission_mix), 1.0, 1.0)
+    rates = phase_rate_table(
+        params, conditions, debris, lib, nominal, NOMINAL_RATE_SEED, NOMINAL_PHASE_SNAPSHOTS
+    )
+    per_fh = nominal_mission_rate(lib, rates, nominal.mission_mix)
+    return debris_for_occlusion(phi_crit, params, debris) / (per_fh * debris.target_eol_fh)
 
 
 CRITICAL_SPREAD_UNITS = 400
@@ -481,6 +534,36 @@ def history_trajectory(
     return t, phi, [names[h] for h in hours], eol
 
 
+def mission_trajectory(
+    plan: Plan, unit: PCMParams, rng: np.random.Generator, phi_crit: float
+) -> tuple[Any, Any, np.ndarray, float]:
+    """A mission fleet's unit (``[testing] usage = "missions"``): (its usage, its
+    :class:`~pcm_phm.scenarios.usage.FlightLog` over ``max_fh``, the occlusion at the log's
+    knots, its end of life [h], the first time the occlusion reaches ``phi_crit``; NaN if
+    never)."""
+    from pcm_phm.scenarios.missions import default_missions, draw_usage
+    from pcm_phm.scenarios.usage import fly, phase_rate_table
+
+    _, conditions, unc, debris = _context()
+    lib = default_missions()
+    usage = draw_usage(rng, lib)
+    k_unit = plan.extra_manifest["wear_coefficient"] * math.exp(
+        debris.wear_rel_std * rng.standard_normal()
+    )
+    rates = phase_rate_table(
+        unit, conditions, debris, lib, usage, int(rng.integers(2**63)), 1, 1.0, k_unit
+    )
+    log = fly(usage, lib, rates, float(plan.config["max_fh"]), rng, unc.speed_rel_std)
+    phi = occlusion_from_debris(log.wear_m3, unit, debris)
+    t = log.knots_fh
+    above = np.nonzero(phi >= phi_crit)[0]
+    eol = math.nan
+    if len(above):
+        j = int(above[0])
+        eol = float(t[j - 1] + (phi_crit - phi[j - 1]) / (phi[j] - phi[j - 1]) * (t[j] - t[j - 1]))
+    return usage, log, phi, eol
+
+
 def unit_critical_occlusion(unit: PCMParams, fluid: FluidLaw) -> float:
     """The unit's own critical occlusion [-]: the occlusion at which its (perturbed) HP filter, with
     its true fluid law, reaches the indicator setting (70 psid) at rated flow and 40 °C — the ΔP
@@ -512,9 +595,16 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
         )
     }
     phi_crit = unit_critical_occlusion(unit, fluid)
-    t_h, phi_h, cond_h, eol = history_trajectory(
-        plan, hid, unit, np.random.default_rng(s_traj), phi_crit
-    )
+    missions = cfg.get("usage", "conditions") == "missions"
+    if missions:
+        usage, log, phi_h, eol = mission_trajectory(
+            plan, unit, np.random.default_rng(s_traj), phi_crit
+        )
+        t_h, cond_h = log.knots_fh, list[str]()
+    else:
+        t_h, phi_h, cond_h, eol = history_trajectory(
+            plan, hid, unit, np.random.default_rng(s_traj), phi_crit
+        )
     hazard_hi = max(float(plan.extra_manifest["hazard_phi"][1]), phi_crit)
     step = float(cfg["step_fh"])
     if healthy:
@@ -537,36 +627,75 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
     rows: list[dict[str, Any]] = []
     fault = task.payload.get("fault")  # a fault database's history (issue 11)
     applied = fault if fault in (None, "none") else _fault_for_unit(str(fault), unit)
+    points = list(cfg.get("monitoring_points", [])) if missions else [None]
     for k, (tk, ss) in enumerate(zip(times, snap_seeds, strict=True)):
-        hour = min(int(tk), len(cond_h) - 1)
-        cond = conditions[cond_h[hour]]
         occ = float(np.interp(tk, t_h, phi_h))
-        s_op, s_sim = ss.spawn(2)
         active = fault is not None and fault != "none" and tk >= float(cfg["onset_fh"])
-        res = _snapshot(
-            min(occ, 1.0), cond, cfg["duration_s"], s_op, s_sim, unit, fluid, unc, offsets,
-            [applied] if active else None,
-        )  # fmt: skip
-        for r in window_records(res, cfg["windows"], params, fluid_th):
-            r.update(
-                {
-                    "history_id": hid,
-                    "healthy": healthy,
-                    "snapshot": k,
-                    "time_fh": float(tk),
-                    "condition": cond.name,
-                    "occlusion": occ,
-                    "degradation": occ / phi_crit,
-                    "phi_crit": phi_crit,
-                    "eol_fh": eol,
-                    "rul_fh": eol - float(tk),
-                    "seed": int(s_sim.generate_state(1)[0]),
-                }
-            )
-            if fault is not None:
-                r.update({"fault": fault, "fault_applied": str(applied), "fault_active": active})
-            rows.append(r)
+        # a conditions fleet's snapshot spawns its two streams from the step's own seed (as it
+        # always has: the same seed gives the same database); a mission fleet's, per point
+        for point, ps in zip(points, ss.spawn(len(points)) if missions else [ss], strict=True):
+            s_op, s_sim = ps.spawn(2)
+            extra: dict[str, Any] = {}
+            mission_kw = None
+            if missions:
+                from pcm_phm.scenarios.usage import monitoring_phase
+
+                flight = log.flight_at(float(tk))
+                fp = monitoring_phase(log, flight, str(point), np.random.default_rng(s_op))
+                cond = conditions[fp.phase.condition]
+                mission_kw = {
+                    "mission": log.mission[flight], "phase": fp.phase.name,
+                    "pilot_intensity": usage.pilot_intensity,
+                    "environment_intensity": usage.environment_intensity,
+                }  # fmt: skip
+                extra = {
+                    "mission": log.mission[flight], "phase": fp.phase.name,
+                    "monitoring_point": str(point),
+                    "wear_volume_m3": 0.0 if healthy else float(log.wear_at(float(tk))),
+                }  # fmt: skip
+            else:
+                cond = conditions[cond_h[min(int(tk), len(cond_h) - 1)]]
+            res = _snapshot(
+                min(occ, 1.0), cond, cfg["duration_s"], s_op, s_sim, unit, fluid, unc, offsets,
+                [applied] if active else None, mission_kw,
+            )  # fmt: skip
+            rows.extend(
+                _history_rows(res, cfg, params, fluid_th, hid, healthy, k, tk, cond, occ,
+                              phi_crit, eol, s_sim, fault, applied, active, extra)
+            )  # fmt: skip
     return pd.DataFrame(rows)
+
+
+def _history_rows(
+    res: SimulationResult, cfg: dict[str, Any], params: PCMParams, fluid_th: FluidLaw,
+    hid: int, healthy: bool, k: int, tk: float, cond: Condition, occ: float, phi_crit: float,
+    eol: float, s_sim: np.random.SeedSequence, fault: Any, applied: Any, active: Any,
+    extra: dict[str, Any],
+) -> list[dict[str, Any]]:  # fmt: skip
+    """The records of one testing/fault-database snapshot: its windows with the history's
+    columns (and a mission fleet's ``extra``)."""
+    rows = []
+    for r in window_records(res, cfg["windows"], params, fluid_th):
+        r.update(
+            {
+                "history_id": hid,
+                "healthy": healthy,
+                "snapshot": k,
+                "time_fh": float(tk),
+                "condition": cond.name,
+                "occlusion": occ,
+                "degradation": occ / phi_crit,
+                "phi_crit": phi_crit,
+                "eol_fh": eol,
+                "rul_fh": eol - float(tk),
+                "seed": int(s_sim.generate_state(1)[0]),
+            }
+        )
+        if fault is not None:
+            r.update({"fault": fault, "fault_applied": str(applied), "fault_active": active})
+        r.update(extra)
+        rows.append(r)
+    return rows
 
 
 def plan_summary(plan: Plan) -> str:

@@ -1,0 +1,227 @@
+"""A unit flies missions, and its filter clogs from what the simulated PCM does (issue 10).
+
+The testing database's ``[testing] usage = "missions"`` replaces the hour-by-hour draw of
+independent flight conditions with flights:
+
+1. **Usage.** Each unit draws its mission mix, pilot intensity and environment (turbulence)
+   intensity (:func:`pcm_phm.scenarios.missions.draw_usage`).
+2. **Wear per phase.** One snapshot of every phase the unit flies is simulated with the unit's
+   own parameters and intensities (:func:`phase_rate_table`); Archard's law on its simulated
+   actuator speeds and supply pressure gives the debris the HP filter captures per hour of that
+   phase (:func:`pcm_phm.scenarios.debris.simulated_debris_rate`; the LP stage and the
+   capture efficiency as everywhere). A 1-s snapshot's rate scatters by 7-34 % between seeds
+   depending on the phase (8 seeds, nominal unit): for one unit that scatter is a fixed part of
+   its own wear rate, like its wear coefficient.
+3. **Flights.** Flights follow one another (:func:`fly`), each a mission drawn from the unit's
+   mix, its phases and durations drawn from the mission table
+   (:func:`pcm_phm.scenarios.missions.draw_flight`); a flight's wear is the sum over its phases
+   of rate x duration, times a flight-to-flight activity factor (the uncertainty table's
+   ``speed_rel_std``, as the hour-by-hour draw uses). The time axis is operating hours, ground
+   runs included.
+4. **Calibration.** The Archard coefficient is solved so that the nominal unit (nominal
+   parameters, intensities 1) flying the fleet's nominal mix reaches its critical occlusion at
+   the debris model's ``target_eol_fh`` (:func:`nominal_mission_rate`); every unit's life is
+   then what its simulated flying gives.
+
+Nothing here reads a monitoring snapshot: the wear of a flight and its monitoring snapshots
+share the unit and its flights, and the testing plan simulates the snapshots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pcm_phm.physics.params import PCMParams
+from pcm_phm.scenarios.conditions import Condition
+from pcm_phm.scenarios.debris import DebrisModel, simulated_debris_rate
+from pcm_phm.scenarios.missions import (
+    FlightPhase,
+    Mission,
+    MissionLibrary,
+    Repeat,
+    UnitUsage,
+    draw_flight,
+)
+
+SECONDS_PER_HOUR = 3600.0
+GROUND_CONDITION = "ground"
+"""The condition of the phases flown on the ground (pre-flight run, deck turnaround, shutdown)."""
+
+
+def phase_rate_table(
+    unit: PCMParams,
+    conditions: dict[str, Condition],
+    debris: DebrisModel,
+    library: MissionLibrary,
+    usage: UnitUsage,
+    seed: int | np.random.SeedSequence,
+    snapshots: int = 1,
+    duration_s: float = 1.0,
+    wear_coefficient: float = 1.0,
+) -> dict[tuple[str, str], float]:
+    """(mission, phase) -> debris the HP filter captures per hour of that phase [m^3/h], for
+    every phase of the missions the unit flies (share > 0): the mean over ``snapshots``
+    simulated snapshots of ``duration_s`` (new filter, the phase's condition at its mean oil
+    temperature, the unit's pilot and environment intensities)."""
+    from pcm_phm.simulation import simulate
+
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    keys = [
+        (m, p)
+        for m in sorted(usage.mission_mix)
+        if usage.mission_mix[m] > 0
+        for p in sorted(library.mission(m).phases)
+    ]
+    kids = seq.spawn(len(keys) * snapshots)
+    out: dict[tuple[str, str], float] = {}
+    for j, (m, p) in enumerate(keys):
+        cond = conditions[library.mission(m).phases[p].condition]
+        rates = [
+            simulated_debris_rate(
+                simulate(
+                    0.0, cond, duration_s, kids[j * snapshots + r], unit, mission=m, phase=p,
+                    pilot_intensity=usage.pilot_intensity,
+                    environment_intensity=usage.environment_intensity,
+                ),
+                cond, unit, debris, wear_coefficient,
+            )
+            for r in range(snapshots)
+        ]  # fmt: skip
+        out[(m, p)] = float(np.mean(rates))
+    return out
+
+
+def _expected_phase_seconds(mission: Mission) -> dict[str, float]:
+    """Phase name -> its expected total time in one flight [s] (mean duration x expected count;
+    a repeat block's count is uniform over its range)."""
+    out: dict[str, float] = {}
+    for item in mission.sequence:
+        if isinstance(item, Repeat):
+            n = 0.5 * (item.repeat[0] + item.repeat[1])
+            names: tuple[str, ...] = item.phases
+        else:
+            n, names = 1.0, (item,)
+        for name in names:
+            out[name] = out.get(name, 0.0) + n * mission.phases[name].mean_duration_s
+    return out
+
+
+def mission_rate(mission: Mission, rates: dict[tuple[str, str], float]) -> float:
+    """Expected captured debris per operating hour of ``mission`` [m^3/h]: the expected wear of
+    a flight over its expected length."""
+    secs = _expected_phase_seconds(mission)
+    total_s = sum(secs.values())
+    return sum(rates[(mission.name, p)] * s for p, s in secs.items()) / total_s
+
+
+def nominal_mission_rate(
+    library: MissionLibrary, rates: dict[tuple[str, str], float], mix: dict[str, float]
+) -> float:
+    """Captured debris per operating hour of a mix of flights ``mix`` (mission -> share of the
+    flights) [m^3/h]: expected wear over expected time, per flight."""
+    wear = time_s = 0.0
+    for name, share in mix.items():
+        if share <= 0:
+            continue
+        m = library.mission(name)
+        secs = _expected_phase_seconds(m)
+        t = sum(secs.values())
+        wear += share * mission_rate(m, rates) * t
+        time_s += share * t
+    return wear / time_s
+
+
+@dataclass(frozen=True)
+class FlightLog:
+    """A unit's flights. ``start_fh``/``end_fh`` per flight [h]; ``mission`` per flight;
+    ``phases`` per flight (:class:`FlightPhase`, times from the flight's start [s]);
+    ``knots_fh`` and ``wear_m3``: cumulative captured debris volume at every phase boundary
+    (from 0 at 0 h), piecewise linear in between."""
+
+    start_fh: np.ndarray
+    end_fh: np.ndarray
+    mission: tuple[str, ...]
+    phases: tuple[tuple[FlightPhase, ...], ...]
+    knots_fh: np.ndarray
+    wear_m3: np.ndarray
+
+    def wear_at(self, t_fh: np.ndarray | float) -> np.ndarray:
+        """Cumulative captured debris volume at ``t_fh`` [m^3]."""
+        return np.interp(t_fh, self.knots_fh, self.wear_m3)
+
+    def flight_at(self, t_fh: float) -> int:
+        """Index of the flight flown at ``t_fh`` (the last one when ``t_fh`` is past the log)."""
+        i = int(np.searchsorted(self.start_fh, t_fh, side="right")) - 1
+        return min(max(i, 0), len(self.start_fh) - 1)
+
+
+def fly(
+    usage: UnitUsage,
+    library: MissionLibrary,
+    rates: dict[tuple[str, str], float],
+    max_fh: float,
+    rng: np.random.Generator,
+    activity_rel_std: float = 0.0,
+) -> FlightLog:
+    """Flights back to back until ``max_fh`` operating hours: each a mission of the unit's mix
+    (:meth:`UnitUsage.draw_mission`), its phases drawn (:func:`draw_flight`); its wear the
+    phases' ``rates`` [m^3/h] times their durations, times one activity factor per flight,
+    ``max(0, 1 + activity_rel_std N(0, 1))``."""
+    starts, ends, names, flights = [], [], [], []
+    knots, wear = [0.0], [0.0]
+    t_h, v = 0.0, 0.0
+    while t_h < max_fh:
+        name = usage.draw_mission(rng)
+        phases = draw_flight(library.mission(name), rng)
+        factor = max(0.0, 1.0 + activity_rel_std * float(rng.standard_normal()))
+        starts.append(t_h)
+        for fp in phases:
+            v += factor * rates[(name, fp.phase.name)] * fp.duration_s / SECONDS_PER_HOUR
+            knots.append(t_h + (fp.start_s + fp.duration_s) / SECONDS_PER_HOUR)
+            wear.append(v)
+        t_h = knots[-1]
+        ends.append(t_h)
+        names.append(name)
+        flights.append(phases)
+    return FlightLog(
+        np.array(starts), np.array(ends), tuple(names), tuple(flights),
+        np.array(knots), np.array(wear),
+    )  # fmt: skip
+
+
+def monitoring_phase(
+    log: FlightLog, flight: int, point: str, rng: np.random.Generator
+) -> FlightPhase:
+    """The phase of ``flight`` where a monitoring snapshot is taken: ``"ground_run"``, the
+    flight's first phase (the pre-flight ground run: a repeatable condition); ``"in_flight"``,
+    an airborne phase drawn with probability proportional to its duration (a random instant in
+    the air)."""
+    phases = log.phases[flight]
+    if point == "ground_run":
+        return phases[0]
+    air = [fp for fp in phases if fp.phase.condition != GROUND_CONDITION]
+    if not air:
+        return phases[0]
+    w = np.array([fp.duration_s for fp in air])
+    return air[int(rng.choice(len(air), p=w / w.sum()))]
+
+
+def life_statistics(lives_fh: np.ndarray) -> dict[str, float]:
+    """Mean, standard deviation, coefficient of variation and range of lives [h] (NaN: not
+    reached, left out; ``n_censored`` counts them)."""
+    x = np.asarray(lives_fh, float)
+    ok = x[np.isfinite(x)]
+    if not len(ok):
+        return {"n": 0, "n_censored": int(len(x))}
+    return {
+        "n": int(len(ok)),
+        "n_censored": int(len(x) - len(ok)),
+        "mean_fh": float(ok.mean()),
+        "std_fh": float(ok.std(ddof=1)) if len(ok) > 1 else math.nan,
+        "cv": float(ok.std(ddof=1) / ok.mean()) if len(ok) > 1 else math.nan,
+        "min_fh": float(ok.min()),
+        "max_fh": float(ok.max()),
+    }

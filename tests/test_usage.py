@@ -1,0 +1,128 @@
+"""A fleet that flies missions (issue 10): flights, their wear from the simulated motion, the
+calibration of the nominal life and the testing database's monitoring points."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pcm_phm.campaigns.plans import testing_plan as make_testing_plan
+from pcm_phm.errors import InputError
+from pcm_phm.scenarios.missions import UnitUsage, default_missions
+from pcm_phm.scenarios.usage import (
+    fly,
+    life_statistics,
+    mission_rate,
+    monitoring_phase,
+    nominal_mission_rate,
+)
+
+LIB = default_missions()
+
+
+def _rates(value: float = 1.0e-12) -> dict[tuple[str, str], float]:
+    """A rate per phase that differs between phases (so the expected-time weights matter)."""
+    return {
+        (m.name, p): value * (1.0 + 0.1 * i)
+        for m in LIB.missions.values()
+        for i, p in enumerate(sorted(m.phases))
+    }
+
+
+def test_a_flight_log_conserves_the_wear_of_its_phases() -> None:
+    """The log's wear is the sum over flights of rate x duration x the flight's activity, it
+    never decreases, flights follow one another and each one is a mission of the unit's mix."""
+    usage = UnitUsage({"training": 0.5, "utility": 0.5, "offshore": 0.0, "ems_sar": 0.0}, 1, 1)
+    rates = _rates()
+    log = fly(usage, LIB, rates, 200.0, np.random.default_rng(3), activity_rel_std=0.0)
+    assert log.end_fh[-1] >= 200.0 > log.start_fh[-1]
+    np.testing.assert_allclose(log.start_fh[1:], log.end_fh[:-1])
+    assert set(log.mission) <= {"training", "utility"} and len(set(log.mission)) == 2
+    expect = sum(
+        rates[(m, fp.phase.name)] * fp.duration_s / 3600.0
+        for m, phases in zip(log.mission, log.phases, strict=True)
+        for fp in phases
+    )
+    assert log.wear_m3[-1] == pytest.approx(expect, rel=1e-12)
+    assert (np.diff(log.wear_m3) >= 0).all() and (np.diff(log.knots_fh) >= 0).all()
+    j = log.flight_at(100.0)
+    assert log.start_fh[j] <= 100.0 < log.end_fh[j]
+
+
+def test_the_expected_rate_is_the_long_run_rate() -> None:
+    """Over many flights the wear per operating hour tends to ``nominal_mission_rate`` (expected
+    wear over expected time per flight, repeat blocks included); with the mix of one mission it
+    is that mission's ``mission_rate``. 20 000 h of flights: the mean's relative standard error
+    is well under 1 %."""
+    rates = _rates()
+    mix = dict(LIB.fleet.mission_mix)
+    usage = UnitUsage(mix, 1.0, 1.0)
+    log = fly(usage, LIB, rates, 20_000.0, np.random.default_rng(11))
+    long_run = log.wear_m3[-1] / log.knots_fh[-1]
+    assert long_run == pytest.approx(nominal_mission_rate(LIB, rates, mix), rel=0.01)
+    one = UnitUsage({"training": 1.0}, 1.0, 1.0)
+    log = fly(one, LIB, rates, 5_000.0, np.random.default_rng(12))
+    assert log.wear_m3[-1] / log.knots_fh[-1] == pytest.approx(
+        mission_rate(LIB.mission("training"), rates), rel=0.01
+    )
+
+
+def test_monitoring_points() -> None:
+    """The ground run is the flight's first phase, on the ground; an in-flight point is an
+    airborne phase, drawn in proportion to the phases' durations."""
+    usage = UnitUsage({"ems_sar": 1.0}, 1.0, 1.0)
+    log = fly(usage, LIB, _rates(), 10.0, np.random.default_rng(5))
+    rng = np.random.default_rng(6)
+    assert monitoring_phase(log, 0, "ground_run", rng).phase.name == "preflight_ground_run"
+    draws = [monitoring_phase(log, 0, "in_flight", rng) for _ in range(2000)]
+    assert all(fp.phase.condition != "ground" for fp in draws)
+    air = [fp for fp in log.phases[0] if fp.phase.condition != "ground"]
+    longest = max(air, key=lambda fp: fp.duration_s)
+    share = sum(fp is longest for fp in draws) / len(draws)
+    assert share == pytest.approx(longest.duration_s / sum(fp.duration_s for fp in air), abs=0.04)
+
+
+def test_a_mission_testing_database() -> None:
+    """Each step has a ground-run and an in-flight snapshot of the flight flown then, with its
+    mission, phase and the cumulative wear; wear and occlusion grow together; the unit's life ends where its own critical occlusion is reached; same seed, same records."""
+    cfg = {"testing": {"usage": "missions", "duration_s": 0.2, "step_fh": 100.0}}
+    plan = make_testing_plan(1, 1, seed=2, config=cfg)
+    df = plan.run_task(plan.tasks[0])
+    for col in ("mission", "phase", "monitoring_point", "wear_volume_m3", "phi_crit"):
+        assert col in df.columns
+    assert set(df["monitoring_point"]) == {"ground_run", "in_flight"}
+    ground = df[df["monitoring_point"] == "ground_run"]
+    assert (ground["phase"] == "preflight_ground_run").all()
+    assert (ground["condition"] == "ground").all()
+    assert (df.loc[df["monitoring_point"] == "in_flight", "condition"] != "ground").all()
+    assert set(df["mission"]) <= set(LIB.missions)
+    per_t = df.groupby("time_fh")["wear_volume_m3"].first()
+    assert (np.diff(per_t.to_numpy()) > 0).all()
+    occ = df.groupby("time_fh")["occlusion"].first().to_numpy()
+    assert (np.diff(occ) > 0).all()
+    eol, phi_crit = float(df["eol_fh"].iloc[0]), float(df["phi_crit"].iloc[0])
+    assert 0.85 < phi_crit < 0.95
+    assert per_t.index.max() >= eol  # the history runs past its end of life
+    before = df[df["time_fh"] < eol]
+    assert (before["occlusion"] < phi_crit).all()
+    assert (df.loc[df["time_fh"] > eol + 1.0, "occlusion"] >= phi_crit).all()
+    healthy = plan.run_task(plan.tasks[1])
+    assert (healthy["occlusion"] == 0).all() and (healthy["wear_volume_m3"] == 0).all()
+    again = make_testing_plan(1, 1, seed=2, config=cfg).run_task(plan.tasks[0])
+    pd.testing.assert_frame_equal(df, again)
+
+
+def test_mission_configuration_errors_and_life_statistics() -> None:
+    with pytest.raises(InputError, match="usage"):
+        make_testing_plan(1, 0, config={"testing": {"usage": "mission"}})
+    with pytest.raises(InputError, match="monitoring_points"):
+        make_testing_plan(1, 0, config={"testing": {"usage": "missions", "monitoring_points": []}})
+    with pytest.raises(InputError, match="monitoring_points"):
+        make_testing_plan(
+            1, 0, config={"testing": {"usage": "missions", "monitoring_points": ["hover"]}}
+        )
+    s = life_statistics(np.array([1000.0, 1200.0, np.nan, 1400.0]))
+    assert s["n"] == 3 and s["n_censored"] == 1
+    assert s["mean_fh"] == pytest.approx(1200.0) and s["std_fh"] == pytest.approx(200.0)
+    assert s["min_fh"] == 1000.0 and s["max_fh"] == 1400.0
