@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pcm_phm.campaigns.plans import history_life
 from pcm_phm.campaigns.plans import testing_plan as make_testing_plan
 from pcm_phm.errors import InputError
 from pcm_phm.scenarios.missions import UnitUsage, default_missions
@@ -102,6 +103,8 @@ def test_a_mission_testing_database() -> None:
     occ = df.groupby("time_fh")["occlusion"].first().to_numpy()
     assert (np.diff(occ) > 0).all()
     eol, phi_crit = float(df["eol_fh"].iloc[0]), float(df["phi_crit"].iloc[0])
+    life = history_life(plan, 0)  # the same unit and flights without the snapshots
+    assert life["eol_fh"] == eol and life["phi_crit"] == phi_crit
     assert 0.85 < phi_crit < 0.95
     assert per_t.index.max() >= eol  # the history runs past its end of life
     before = df[df["time_fh"] < eol]
@@ -111,6 +114,14 @@ def test_a_mission_testing_database() -> None:
     assert (healthy["occlusion"] == 0).all() and (healthy["wear_volume_m3"] == 0).all()
     again = make_testing_plan(1, 1, seed=2, config=cfg).run_task(plan.tasks[0])
     pd.testing.assert_frame_equal(df, again)
+
+
+def test_a_conditions_fleet_life_is_its_histories() -> None:
+    cfg = {"testing": {"duration_s": 0.2, "step_fh": 200.0}}
+    plan = make_testing_plan(2, 0, seed=4, config=cfg)
+    for i in range(2):
+        df = plan.run_task(plan.tasks[i])
+        assert history_life(plan, i)["eol_fh"] == df["eol_fh"].iloc[0]
 
 
 def test_mission_configuration_errors_and_life_statistics() -> None:

@@ -128,6 +128,7 @@ def build_testing_database(
     healthy_histories: int = 25,
     seed: int = 0,
     config: dict[str, Any] | PathLike | None = None,
+    usage: str | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     overwrite: bool = False,
@@ -148,7 +149,14 @@ def build_testing_database(
         Master seed.
     config : dict or path, optional
         Overrides: a TOML table (or file) with a ``[testing]`` section (``step_fh`` [fh],
-        ``duration_s`` [s], ``windows``, ``healthy_max_fh`` [fh]).
+        ``duration_s`` [s], ``windows``, ``healthy_max_fh`` [fh], ``debris_source``, ``usage``,
+        ``monitoring_points``).
+    usage : {{"conditions", "missions"}}, optional
+        ``"missions"``: every unit flies its missions and its filter clogs from the simulated
+        motion of their phases; monitoring snapshots at the pre-flight ground run and in flight,
+        with ``mission``, ``phase``, ``monitoring_point`` and ``wear_volume_m3`` columns
+        (:mod:`pcm_phm.scenarios.usage`). Default: the config's, else ``"conditions"`` (an
+        independent flight condition every hour).
     {build_options}
 
     Returns
@@ -164,9 +172,12 @@ def build_testing_database(
     """
     from pcm_phm.campaigns.plans import testing_plan
 
+    table = _config_table(config)
+    if usage is not None:
+        table = {**(table or {})}
+        table["testing"] = {**table.get("testing", {}), "usage": usage}
     plan = testing_plan(
-        histories=histories, healthy_histories=healthy_histories, seed=seed,
-        config=_config_table(config),
+        histories=histories, healthy_histories=healthy_histories, seed=seed, config=table,
     )  # fmt: skip
     return _build(
         plan, out_dir, workers=workers, scheduler=scheduler, overwrite=overwrite, quiet=quiet,

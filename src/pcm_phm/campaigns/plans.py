@@ -573,6 +573,26 @@ def unit_critical_occlusion(unit: PCMParams, fluid: FluidLaw) -> float:
     return float(critical_occlusion(unit.hp_filter, fluid))
 
 
+def history_life(plan: Plan, unit_index: int) -> dict[str, Any]:
+    """A testing plan's unit ``unit_index`` without its snapshots: its ``eol_fh`` (NaN if not
+    reached by ``max_fh``) and ``phi_crit``, from the same random streams as its history task
+    (the life the database's history of that index has); a mission fleet's also its
+    ``mission_mix``, ``pilot_intensity`` and ``environment_intensity``."""
+    params, _, unc, _ = _context()
+    s_par, s_fluid, _, s_traj, _ = plan._rng_streams(unit_index, 5)
+    unit = perturb_params(params, unc, np.random.default_rng(s_par))
+    fluid = perturb_fluid(get_fluid(params.fluid.name), unc, np.random.default_rng(s_fluid))
+    phi_crit = unit_critical_occlusion(unit, fluid)
+    rng = np.random.default_rng(s_traj)
+    if plan.config.get("usage", "conditions") == "missions":
+        usage, _, _, eol = mission_trajectory(plan, unit, rng, phi_crit)
+        return {"eol_fh": eol, "phi_crit": phi_crit, "mission_mix": usage.mission_mix,
+                "pilot_intensity": usage.pilot_intensity,
+                "environment_intensity": usage.environment_intensity}  # fmt: skip
+    eol = history_trajectory(plan, unit_index, unit, rng, phi_crit)[3]
+    return {"eol_fh": eol, "phi_crit": phi_crit}
+
+
 def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
     params, conditions, unc, debris = _context()
     cfg = plan.config

@@ -93,6 +93,11 @@ def register(subparsers: Any) -> None:
         "--healthy-histories", type=_non_negative_int, default=25, metavar="N",
         help="histories without debris growth",
     )  # fmt: skip
+    test.add_argument(
+        "--usage", choices=("conditions", "missions"), default=None,
+        help="'missions': units fly their missions, wear from the simulated phases, snapshots "
+        "at the ground run and in flight (default: the config's, else 'conditions')",
+    )  # fmt: skip
     _add_build_options(test)
     test.set_defaults(func=run_testing)
 
@@ -147,6 +152,7 @@ def run_testing(args: argparse.Namespace) -> int:
         build_testing_database,
         histories=args.histories,
         healthy_histories=args.healthy_histories,
+        usage=args.usage,
     )
 
 
