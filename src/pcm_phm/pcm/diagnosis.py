@@ -99,13 +99,13 @@ the already-explored seed-0 fleet): 1 snapshot isolated 139/179 and 124/146, 3 g
 The held-out figure (README) comes from a fleet of a seed never used while choosing it."""
 SHRINKAGE = 0.2
 """Covariance shrinkage of the classifier towards its diagonal (a few dozen samples per class in
-six dimensions)."""
+seven dimensions)."""
 RIDGE = 1.0e-4
 """Added to the classifier's covariance diagonal (a unit-vector component std of 0.01: below the
 0.03-0.04 between the laminar and the orifice leak's viscosity share). Set, with the cumulative
 viscosity slope, while exploring on fleets of seeds 0 and 101; seed 0
 is the default held-out seed, so the reported isolation figure comes from a fleet never looked at
-before (README, ``--seed 7``)."""
+before (README, ``--seed 31``)."""
 
 SENSOR_COLUMNS = {
     "dp_hp_filter": ("dp_hp_filter_pa",),
