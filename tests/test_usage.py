@@ -12,6 +12,7 @@ from pcm_phm.campaigns.plans import testing_plan as make_testing_plan
 from pcm_phm.errors import InputError
 from pcm_phm.scenarios.missions import UnitUsage, default_missions
 from pcm_phm.scenarios.usage import (
+    ThermalModel,
     fly,
     life_statistics,
     mission_rate,
@@ -84,6 +85,22 @@ def test_monitoring_points() -> None:
     assert share == pytest.approx(longest.duration_s / sum(fp.duration_s for fp in air), abs=0.04)
 
 
+def test_the_oil_warms_from_the_ambient_to_the_hot_day_operating_temperature() -> None:
+    th = ThermalModel()
+    assert th.oil_c(-40.0, 50.0, 0.0) == -40.0
+    assert th.oil_c(15.0, 50.0, 1.0e6) == pytest.approx(50.0)  # ISA day: the condition's
+    assert th.oil_c(45.0, 50.0, 1.0e6) == pytest.approx(80.0)  # hot day: 30 degC higher
+    tau = th.warmup_tau_s
+    assert th.oil_c(-20.0, 50.0, tau) == pytest.approx(-20.0 + (15.0 - -20.0) * (1 - np.exp(-1)))
+    temps = [th.oil_c(-30.0, 45.0, t) for t in np.linspace(0.0, 3600.0, 50)]
+    assert (np.diff(temps) > 0).all()
+    rng = np.random.default_rng(1)
+    amb = [th.draw_ambient_c(th.draw_base_c(rng), rng) for _ in range(4000)]
+    assert min(amb) >= -40.0 and max(amb) <= 49.0
+    assert np.mean(amb) == pytest.approx(15.0, abs=1.0)
+    assert np.std(amb) == pytest.approx(np.hypot(th.base_std_c, th.daily_std_c), rel=0.1)
+
+
 def test_a_mission_testing_database() -> None:
     """Each step has a ground-run and an in-flight snapshot of the flight flown then, with its
     mission, phase and the cumulative wear; wear and occlusion grow together; the unit's life ends where its own critical occlusion is reached; same seed, same records."""
@@ -98,6 +115,13 @@ def test_a_mission_testing_database() -> None:
     assert (ground["condition"] == "ground").all()
     assert (df.loc[df["monitoring_point"] == "in_flight", "condition"] != "ground").all()
     assert set(df["mission"]) <= set(LIB.missions)
+    # the climate: each flight's ambient in the MIL-HDBK-310 range, the oil warming from it
+    assert df["ambient_c"].between(-40.0, 49.0).all()
+    g = df.groupby("monitoring_point")["t_oil_c"].mean()
+    assert g["ground_run"] < g["in_flight"]
+    longest = max(m.phases["preflight_ground_run"].duration_s[2] for m in LIB.missions.values())
+    ground_s = df.loc[df["monitoring_point"] == "ground_run", "since_flight_start_s"]
+    assert (ground_s <= longest).all()
     per_t = df.groupby("time_fh")["wear_volume_m3"].first()
     assert (np.diff(per_t.to_numpy()) > 0).all()
     occ = df.groupby("time_fh")["occlusion"].first().to_numpy()

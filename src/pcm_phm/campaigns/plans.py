@@ -87,7 +87,9 @@ nominal unit's simulated rates. Not the default until the study is re-balanced o
 USAGES = ("conditions", "missions")
 """``[testing] usage``: ``"conditions"`` (default) draws an independent flight condition for every
 hour; ``"missions"`` flies each unit's missions, its wear from the simulated motion of every
-phase (:mod:`pcm_phm.scenarios.usage`), monitoring snapshots at ``monitoring_points``."""
+phase (:mod:`pcm_phm.scenarios.usage`), monitoring snapshots at ``monitoring_points``; with
+``climate`` (default true) each flight's oil starts at its ambient temperature (-40 to 49 degC)
+and warms up (:class:`~pcm_phm.scenarios.usage.ThermalModel`)."""
 MONITORING_POINTS = ("ground_run", "in_flight")
 """Where a mission fleet's monitoring snapshots are taken, each step (all by default):
 ``ground_run``, the flight's pre-flight ground run (a repeatable condition, what a real
@@ -262,6 +264,7 @@ def _snapshot(
     sensor_offsets: dict[str, float] | None = None,
     faults: list[Any] | None = None,
     mission: dict[str, Any] | None = None,
+    temperature_c: float | None = None,
 ) -> SimulationResult:
     """One snapshot of the PCM ``unit`` with the true fluid law ``fluid`` in ``cond``: its
     operating point (oil temperature, speed and load scales) drawn from ``s_op``, the commands
@@ -274,7 +277,7 @@ def _snapshot(
         duration_s,
         s_sim,
         unit,
-        temperature_c=op.temperature_c,
+        temperature_c=op.temperature_c if temperature_c is None else temperature_c,
         fluid_true=fluid,
         speed_scale=op.speed_scale,
         load_scale=op.load_scale,
@@ -354,6 +357,9 @@ def testing_plan(
                 f"a non-empty list of distinct points of {list(MONITORING_POINTS)}",
             )  # fmt: skip
         cfg["monitoring_points"] = list(points)
+        climate = cfg.setdefault("climate", True)
+        if not isinstance(climate, bool):
+            raise InputError("config.testing.climate", climate, "true or false")
         k_wear = _mission_wear_coefficient(float(consts["phi_crit"]))
     else:
         nominal = (
@@ -542,7 +548,7 @@ def mission_trajectory(
     knots, its end of life [h], the first time the occlusion reaches ``phi_crit``; NaN if
     never)."""
     from pcm_phm.scenarios.missions import default_missions, draw_usage
-    from pcm_phm.scenarios.usage import fly, phase_rate_table
+    from pcm_phm.scenarios.usage import ThermalModel, fly, phase_rate_table
 
     _, conditions, unc, debris = _context()
     lib = default_missions()
@@ -553,7 +559,8 @@ def mission_trajectory(
     rates = phase_rate_table(
         unit, conditions, debris, lib, usage, int(rng.integers(2**63)), 1, 1.0, k_unit
     )
-    log = fly(usage, lib, rates, float(plan.config["max_fh"]), rng, unc.speed_rel_std)
+    thermal = ThermalModel() if plan.config.get("climate", True) else None
+    log = fly(usage, lib, rates, float(plan.config["max_fh"]), rng, unc.speed_rel_std, thermal)
     phi = occlusion_from_debris(log.wear_m3, unit, debris)
     t = log.knots_fh
     above = np.nonzero(phi >= phi_crit)[0]
@@ -657,12 +664,19 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
             s_op, s_sim = ps.spawn(2)
             extra: dict[str, Any] = {}
             mission_kw = None
+            t_oil = None
             if missions:
-                from pcm_phm.scenarios.usage import monitoring_phase
+                from pcm_phm.scenarios.usage import ThermalModel, monitoring_instant
 
                 flight = log.flight_at(float(tk))
-                fp = monitoring_phase(log, flight, str(point), np.random.default_rng(s_op))
+                rng_pt = np.random.default_rng(s_op)
+                fp, since_s = monitoring_instant(log, flight, str(point), rng_pt)
                 cond = conditions[fp.phase.condition]
+                amb = float(log.ambient_c[flight])
+                if math.isfinite(amb):  # the climate: ambient start, warm-up, hot day
+                    op_c = cond.oil_temperature_mean_c
+                    op_c += cond.oil_temperature_std_c * float(rng_pt.standard_normal())
+                    t_oil = ThermalModel().oil_c(amb, op_c, since_s)
                 mission_kw = {
                     "mission": log.mission[flight], "phase": fp.phase.name,
                     "pilot_intensity": usage.pilot_intensity,
@@ -672,12 +686,13 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
                     "mission": log.mission[flight], "phase": fp.phase.name,
                     "monitoring_point": str(point),
                     "wear_volume_m3": 0.0 if healthy else float(log.wear_at(float(tk))),
+                    "ambient_c": amb, "since_flight_start_s": since_s,
                 }  # fmt: skip
             else:
                 cond = conditions[cond_h[min(int(tk), len(cond_h) - 1)]]
             res = _snapshot(
                 min(occ, 1.0), cond, cfg["duration_s"], s_op, s_sim, unit, fluid, unc, offsets,
-                [applied] if active else None, mission_kw,
+                [applied] if active else None, mission_kw, t_oil,
             )  # fmt: skip
             rows.extend(
                 _history_rows(res, cfg, params, fluid_th, hid, healthy, k, tk, cond, occ,

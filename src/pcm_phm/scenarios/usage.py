@@ -18,7 +18,11 @@ independent flight conditions with flights:
    of rate x duration, times a flight-to-flight activity factor (the uncertainty table's
    ``speed_rel_std``, as the hour-by-hour draw uses). The time axis is operating hours, ground
    runs included.
-4. **Calibration.** The Archard coefficient is solved so that the nominal unit (nominal
+4. **Oil temperature.** Each unit has a base climate and each flight its ambient temperature
+   (:class:`ThermalModel`); the oil starts a flight at the ambient (a cold start at -40 degC is
+   possible) and warms with a first-order lag towards the phase's operating temperature, raised
+   on a hot day: the ground run is the warm-up, and a hot day's cruise reaches about 90 degC.
+5. **Calibration.** The Archard coefficient is solved so that the nominal unit (nominal
    parameters, intensities 1) flying the fleet's nominal mix reaches its critical occlusion at
    the debris model's ``target_eol_fh`` (:func:`nominal_mission_rate`); every unit's life is
    then what its simulated flying gives.
@@ -47,6 +51,56 @@ from pcm_phm.scenarios.missions import (
 )
 
 SECONDS_PER_HOUR = 3600.0
+
+
+@dataclass(frozen=True)
+class ThermalModel:
+    """Ambient and oil temperatures of a mission fleet (all estimates but the limits).
+
+    Attributes
+    ----------
+    base_mean_c, base_std_c : float
+        A unit's base climate, its mean ambient temperature ~ N(mean, std) [degC]: the ISA
+        sea-level 15 degC, and bases from arctic to desert coasts (estimate).
+    daily_std_c : float
+        Flight-to-flight ambient scatter about the base (season, time of day) [degC] (estimate).
+    ambient_range_c : (float, float)
+        Ambient limits [degC]: MIL-HDBK-310's basic cold (-40 degC at the 1 % level, the
+        cold-start case of the issue) and its hot extreme (49 degC).
+    warmup_tau_s : float
+        Time constant of the oil's warm-up from the ambient to its operating temperature [s]
+        (estimate: 8 min, so a 5-15 min ground run brings the oil most of the way).
+    hot_day_gain : float
+        Rise of the steady operating oil temperature per degC of ambient above 15 degC [-]
+        (estimate: an air-oil cooler holds its approach temperature, so the oil follows the air;
+        the conditions' 35-55 degC are the ISA day's).
+    """
+
+    base_mean_c: float = 15.0
+    base_std_c: float = 12.0
+    daily_std_c: float = 8.0
+    ambient_range_c: tuple[float, float] = (-40.0, 49.0)
+    warmup_tau_s: float = 480.0
+    hot_day_gain: float = 1.0
+
+    def draw_base_c(self, rng: np.random.Generator) -> float:
+        """A unit's base climate [degC]."""
+        return self.base_mean_c + self.base_std_c * float(rng.standard_normal())
+
+    def draw_ambient_c(self, base_c: float, rng: np.random.Generator) -> float:
+        """One flight's ambient temperature [degC], clipped to :attr:`ambient_range_c`."""
+        lo, hi = self.ambient_range_c
+        return float(np.clip(base_c + self.daily_std_c * rng.standard_normal(), lo, hi))
+
+    def oil_c(self, ambient_c: float, operating_c: float, since_start_s: float) -> float:
+        """Oil temperature [degC] ``since_start_s`` into a flight at ``ambient_c``, warming
+        towards ``operating_c`` (an ISA-day operating temperature) raised by the hot day."""
+        steady = operating_c + self.hot_day_gain * (ambient_c - 15.0)
+        return steady + (ambient_c - steady) * math.exp(
+            -max(since_start_s, 0.0) / self.warmup_tau_s
+        )
+
+
 GROUND_CONDITION = "ground"
 """The condition of the phases flown on the ground (pre-flight run, deck turnaround, shutdown)."""
 
@@ -138,6 +192,7 @@ def nominal_mission_rate(
 class FlightLog:
     """A unit's flights. ``start_fh``/``end_fh`` per flight [h]; ``mission`` per flight;
     ``phases`` per flight (:class:`FlightPhase`, times from the flight's start [s]);
+    ``ambient_c`` per flight [degC] (NaN without a thermal model);
     ``knots_fh`` and ``wear_m3``: cumulative captured debris volume at every phase boundary
     (from 0 at 0 h), piecewise linear in between."""
 
@@ -145,6 +200,7 @@ class FlightLog:
     end_fh: np.ndarray
     mission: tuple[str, ...]
     phases: tuple[tuple[FlightPhase, ...], ...]
+    ambient_c: np.ndarray
     knots_fh: np.ndarray
     wear_m3: np.ndarray
 
@@ -165,18 +221,22 @@ def fly(
     max_fh: float,
     rng: np.random.Generator,
     activity_rel_std: float = 0.0,
+    thermal: ThermalModel | None = None,
 ) -> FlightLog:
     """Flights back to back until ``max_fh`` operating hours: each a mission of the unit's mix
     (:meth:`UnitUsage.draw_mission`), its phases drawn (:func:`draw_flight`); its wear the
     phases' ``rates`` [m^3/h] times their durations, times one activity factor per flight,
-    ``max(0, 1 + activity_rel_std N(0, 1))``."""
-    starts, ends, names, flights = [], [], [], []
+    ``max(0, 1 + activity_rel_std N(0, 1))``; with a ``thermal`` model, the unit's base
+    climate is drawn first and each flight's ambient temperature after its phases."""
+    starts, ends, names, flights, ambient = [], [], [], [], []
+    base_c = thermal.draw_base_c(rng) if thermal is not None else math.nan
     knots, wear = [0.0], [0.0]
     t_h, v = 0.0, 0.0
     while t_h < max_fh:
         name = usage.draw_mission(rng)
         phases = draw_flight(library.mission(name), rng)
         factor = max(0.0, 1.0 + activity_rel_std * float(rng.standard_normal()))
+        ambient.append(thermal.draw_ambient_c(base_c, rng) if thermal is not None else math.nan)
         starts.append(t_h)
         for fp in phases:
             v += factor * rates[(name, fp.phase.name)] * fp.duration_s / SECONDS_PER_HOUR
@@ -187,9 +247,18 @@ def fly(
         names.append(name)
         flights.append(phases)
     return FlightLog(
-        np.array(starts), np.array(ends), tuple(names), tuple(flights),
+        np.array(starts), np.array(ends), tuple(names), tuple(flights), np.array(ambient),
         np.array(knots), np.array(wear),
     )  # fmt: skip
+
+
+def monitoring_instant(
+    log: FlightLog, flight: int, point: str, rng: np.random.Generator
+) -> tuple[FlightPhase, float]:
+    """:func:`monitoring_phase` and the snapshot's instant in it, uniform over the phase: the
+    time since the flight's start [s]."""
+    fp = monitoring_phase(log, flight, point, rng)
+    return fp, fp.start_s + fp.duration_s * float(rng.random())
 
 
 def monitoring_phase(
