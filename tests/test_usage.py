@@ -129,6 +129,7 @@ def test_a_mission_testing_database() -> None:
     eol, phi_crit = float(df["eol_fh"].iloc[0]), float(df["phi_crit"].iloc[0])
     life = history_life(plan, 0)  # the same unit and flights without the snapshots
     assert life["eol_fh"] == eol and life["phi_crit"] == phi_crit
+    assert (df["particle_diameter_m"] == life["particle_diameter_m"]).all()
     assert 0.85 < phi_crit < 0.95
     assert per_t.index.max() >= eol  # the history runs past its end of life
     before = df[df["time_fh"] < eol]
@@ -148,11 +149,40 @@ def test_a_conditions_fleet_life_is_its_histories() -> None:
         assert history_life(plan, i)["eol_fh"] == df["eol_fh"].iloc[0]
 
 
+def test_a_units_particle_size_sets_how_fast_its_debris_clogs() -> None:
+    """Per-unit particle size: without spread every unit has the debris model's diameter; with
+    it they differ; finer debris occludes more per captured volume (blocking ~ 1/d, the deposit's
+    Carman-Kozeny resistance ~ 1/d^2), so the same wear means a shorter life."""
+    import dataclasses
+
+    from pcm_phm.physics.params import default_params
+    from pcm_phm.scenarios.debris import DebrisModel, occlusion_from_debris
+
+    base = {"usage": "missions", "duration_s": 0.2, "step_fh": 200.0}
+    plan0 = make_testing_plan(
+        2, 0, seed=8, config={"testing": {**base, "particle_size_rel_std": 0.0}}
+    )
+    d0 = [history_life(plan0, i)["particle_diameter_m"] for i in range(2)]
+    assert d0 == [DebrisModel().particle_diameter_m] * 2
+    plan = make_testing_plan(2, 0, seed=8, config={"testing": base})
+    d = [history_life(plan, i)["particle_diameter_m"] for i in range(2)]
+    assert d[0] != d[1]
+    p, m = default_params(), DebrisModel()
+    v = np.array([1e-9, 5e-9, 1e-8])
+    fine = occlusion_from_debris(v, p, dataclasses.replace(m, particle_diameter_m=4e-6))
+    coarse = occlusion_from_debris(v, p, dataclasses.replace(m, particle_diameter_m=6e-6))
+    assert (fine > coarse).all()
+
+
 def test_mission_configuration_errors_and_life_statistics() -> None:
     with pytest.raises(InputError, match="usage"):
         make_testing_plan(1, 0, config={"testing": {"usage": "mission"}})
     with pytest.raises(InputError, match="monitoring_points"):
         make_testing_plan(1, 0, config={"testing": {"usage": "missions", "monitoring_points": []}})
+    with pytest.raises(InputError, match="particle_size_rel_std"):
+        make_testing_plan(
+            1, 0, config={"testing": {"usage": "missions", "particle_size_rel_std": -0.1}}
+        )
     with pytest.raises(InputError, match="monitoring_points"):
         make_testing_plan(
             1, 0, config={"testing": {"usage": "missions", "monitoring_points": ["hover"]}}

@@ -24,7 +24,7 @@ import functools
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from typing import Any
 
@@ -94,6 +94,10 @@ MONITORING_POINTS = ("ground_run", "in_flight")
 """Where a mission fleet's monitoring snapshots are taken, each step (all by default):
 ``ground_run``, the flight's pre-flight ground run (a repeatable condition, what a real
 monitor would use); ``in_flight``, an airborne phase at a random instant of the flight."""
+PARTICLE_SIZE_REL_STD = 0.2
+"""A mission fleet's unit-to-unit lognormal spread of its debris' mean particle diameter [-]
+(estimate: the wear mechanism and the LP filter's cut differ between units; the layer-1 blocking
+scales as 1/d and the deposit's Carman-Kozeny resistance as 1/d^2, so the life depends on it)."""
 NOMINAL_PHASE_SNAPSHOTS = 4  # the nominal unit's snapshots per phase (mission calibration)
 NOMINAL_RATE_SEED = 20261216  # seed of the nominal unit's simulated rate table (calibration)
 NOMINAL_SNAPSHOTS = 8  # its snapshots per condition (the table's scatter then about 1-2 %)
@@ -357,6 +361,9 @@ def testing_plan(
                 f"a non-empty list of distinct points of {list(MONITORING_POINTS)}",
             )  # fmt: skip
         cfg["monitoring_points"] = list(points)
+        psd = cfg.setdefault("particle_size_rel_std", PARTICLE_SIZE_REL_STD)
+        if isinstance(psd, bool) or not isinstance(psd, int | float) or not 0.0 <= psd <= 1.0:
+            raise InputError("config.testing.particle_size_rel_std", psd, "a number in [0, 1]")
         climate = cfg.setdefault("climate", True)
         if not isinstance(climate, bool):
             raise InputError("config.testing.climate", climate, "true or false")
@@ -542,11 +549,12 @@ def history_trajectory(
 
 def mission_trajectory(
     plan: Plan, unit: PCMParams, rng: np.random.Generator, phi_crit: float
-) -> tuple[Any, Any, np.ndarray, float]:
+) -> tuple[Any, Any, np.ndarray, float, float]:
     """A mission fleet's unit (``[testing] usage = "missions"``): (its usage, its
     :class:`~pcm_phm.scenarios.usage.FlightLog` over ``max_fh``, the occlusion at the log's
-    knots, its end of life [h], the first time the occlusion reaches ``phi_crit``; NaN if
-    never)."""
+    knots, its end of life [h], the first time the occlusion reaches ``phi_crit`` (NaN if
+    never), and its debris' mean particle diameter [m]: the debris model's, times a lognormal
+    unit factor of spread ``[testing] particle_size_rel_std``)."""
     from pcm_phm.scenarios.missions import default_missions, draw_usage
     from pcm_phm.scenarios.usage import ThermalModel, fly, phase_rate_table
 
@@ -559,16 +567,19 @@ def mission_trajectory(
     rates = phase_rate_table(
         unit, conditions, debris, lib, usage, int(rng.integers(2**63)), 1, 1.0, k_unit
     )
+    d_unit = debris.particle_diameter_m * math.exp(
+        float(plan.config.get("particle_size_rel_std", 0.0)) * rng.standard_normal()
+    )
     thermal = ThermalModel() if plan.config.get("climate", True) else None
     log = fly(usage, lib, rates, float(plan.config["max_fh"]), rng, unc.speed_rel_std, thermal)
-    phi = occlusion_from_debris(log.wear_m3, unit, debris)
+    phi = occlusion_from_debris(log.wear_m3, unit, replace(debris, particle_diameter_m=d_unit))
     t = log.knots_fh
     above = np.nonzero(phi >= phi_crit)[0]
     eol = math.nan
     if len(above):
         j = int(above[0])
         eol = float(t[j - 1] + (phi_crit - phi[j - 1]) / (phi[j] - phi[j - 1]) * (t[j] - t[j - 1]))
-    return usage, log, phi, eol
+    return usage, log, phi, eol, d_unit
 
 
 def unit_critical_occlusion(unit: PCMParams, fluid: FluidLaw) -> float:
@@ -592,8 +603,9 @@ def history_life(plan: Plan, unit_index: int) -> dict[str, Any]:
     phi_crit = unit_critical_occlusion(unit, fluid)
     rng = np.random.default_rng(s_traj)
     if plan.config.get("usage", "conditions") == "missions":
-        usage, _, _, eol = mission_trajectory(plan, unit, rng, phi_crit)
-        return {"eol_fh": eol, "phi_crit": phi_crit, "mission_mix": usage.mission_mix,
+        usage, _, _, eol, d_unit = mission_trajectory(plan, unit, rng, phi_crit)
+        return {"eol_fh": eol, "phi_crit": phi_crit, "particle_diameter_m": d_unit,
+                "mission_mix": usage.mission_mix,
                 "pilot_intensity": usage.pilot_intensity,
                 "environment_intensity": usage.environment_intensity}  # fmt: skip
     eol = history_trajectory(plan, unit_index, unit, rng, phi_crit)[3]
@@ -624,7 +636,7 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
     phi_crit = unit_critical_occlusion(unit, fluid)
     missions = cfg.get("usage", "conditions") == "missions"
     if missions:
-        usage, log, phi_h, eol = mission_trajectory(
+        usage, log, phi_h, eol, d_unit = mission_trajectory(
             plan, unit, np.random.default_rng(s_traj), phi_crit
         )
         t_h, cond_h = log.knots_fh, list[str]()
@@ -687,6 +699,7 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
                     "monitoring_point": str(point),
                     "wear_volume_m3": 0.0 if healthy else float(log.wear_at(float(tk))),
                     "ambient_c": amb, "since_flight_start_s": since_s,
+                    "particle_diameter_m": d_unit,
                 }  # fmt: skip
             else:
                 cond = conditions[cond_h[min(int(tk), len(cond_h) - 1)]]

@@ -22,7 +22,10 @@ independent flight conditions with flights:
    (:class:`ThermalModel`); the oil starts a flight at the ambient (a cold start at -40 degC is
    possible) and warms with a first-order lag towards the phase's operating temperature, raised
    on a hot day: the ground run is the warm-up, and a hot day's cruise reaches about 90 degC.
-5. **Calibration.** The Archard coefficient is solved so that the nominal unit (nominal
+5. **Particle size.** Each unit's debris has its own mean particle diameter (lognormal about
+   the debris model's, ``[testing] particle_size_rel_std``): the same wear clogs a filter faster
+   with finer debris.
+6. **Calibration.** The Archard coefficient is solved so that the nominal unit (nominal
    parameters, intensities 1) flying the fleet's nominal mix reaches its critical occlusion at
    the debris model's ``target_eol_fh`` (:func:`nominal_mission_rate`); every unit's life is
    then what its simulated flying gives.
