@@ -130,6 +130,10 @@ def test_a_mission_testing_database() -> None:
     life = history_life(plan, 0)  # the same unit and flights without the snapshots
     assert life["eol_fh"] == eol and life["phi_crit"] == phi_crit
     assert (df["particle_diameter_m"] == life["particle_diameter_m"]).all()
+    # one flight, one activity: the ground run and the in-flight snapshot of a step share it
+    per_step = df.groupby("time_fh")[["flight", "flight_activity"]].nunique()
+    assert (per_step == 1).all().all()
+    assert (df["flight_activity"] > 0).all() and df["flight_activity"].nunique() > 1
     assert 0.85 < phi_crit < 0.95
     assert per_t.index.max() >= eol  # the history runs past its end of life
     before = df[df["time_fh"] < eol]

@@ -691,7 +691,8 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
                     t_oil = ThermalModel().oil_c(amb, op_c, since_s)
                 mission_kw = {
                     "mission": log.mission[flight], "phase": fp.phase.name,
-                    "pilot_intensity": usage.pilot_intensity,
+                    # the flight's activity scales its wear and its pilot's inputs alike
+                    "pilot_intensity": usage.pilot_intensity * float(log.activity[flight]),
                     "environment_intensity": usage.environment_intensity,
                 }  # fmt: skip
                 extra = {
@@ -699,7 +700,8 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
                     "monitoring_point": str(point),
                     "wear_volume_m3": 0.0 if healthy else float(log.wear_at(float(tk))),
                     "ambient_c": amb, "since_flight_start_s": since_s,
-                    "particle_diameter_m": d_unit,
+                    "particle_diameter_m": d_unit, "flight": flight,
+                    "flight_activity": float(log.activity[flight]),
                 }  # fmt: skip
             else:
                 cond = conditions[cond_h[min(int(tk), len(cond_h) - 1)]]

@@ -16,7 +16,8 @@ independent flight conditions with flights:
    mix, its phases and durations drawn from the mission table
    (:func:`pcm_phm.scenarios.missions.draw_flight`); a flight's wear is the sum over its phases
    of rate x duration, times a flight-to-flight activity factor (the uncertainty table's
-   ``speed_rel_std``, as the hour-by-hour draw uses). The time axis is operating hours, ground
+   ``speed_rel_std``, as the hour-by-hour draw uses), the one draw that also scales the pilot's
+   inputs in the flight's monitoring snapshots. The time axis is operating hours, ground
    runs included.
 4. **Oil temperature.** Each unit has a base climate and each flight its ambient temperature
    (:class:`ThermalModel`); the oil starts a flight at the ambient (a cold start at -40 degC is
@@ -195,7 +196,8 @@ def nominal_mission_rate(
 class FlightLog:
     """A unit's flights. ``start_fh``/``end_fh`` per flight [h]; ``mission`` per flight;
     ``phases`` per flight (:class:`FlightPhase`, times from the flight's start [s]);
-    ``ambient_c`` per flight [degC] (NaN without a thermal model);
+    ``ambient_c`` per flight [degC] (NaN without a thermal model); ``activity`` per flight [-]
+    (the factor on its wear; its monitoring snapshots' pilot intensity carries it too);
     ``knots_fh`` and ``wear_m3``: cumulative captured debris volume at every phase boundary
     (from 0 at 0 h), piecewise linear in between."""
 
@@ -204,6 +206,7 @@ class FlightLog:
     mission: tuple[str, ...]
     phases: tuple[tuple[FlightPhase, ...], ...]
     ambient_c: np.ndarray
+    activity: np.ndarray
     knots_fh: np.ndarray
     wear_m3: np.ndarray
 
@@ -231,7 +234,7 @@ def fly(
     phases' ``rates`` [m^3/h] times their durations, times one activity factor per flight,
     ``max(0, 1 + activity_rel_std N(0, 1))``; with a ``thermal`` model, the unit's base
     climate is drawn first and each flight's ambient temperature after its phases."""
-    starts, ends, names, flights, ambient = [], [], [], [], []
+    starts, ends, names, flights, ambient, activity = [], [], [], [], [], []
     base_c = thermal.draw_base_c(rng) if thermal is not None else math.nan
     knots, wear = [0.0], [0.0]
     t_h, v = 0.0, 0.0
@@ -240,6 +243,7 @@ def fly(
         phases = draw_flight(library.mission(name), rng)
         factor = max(0.0, 1.0 + activity_rel_std * float(rng.standard_normal()))
         ambient.append(thermal.draw_ambient_c(base_c, rng) if thermal is not None else math.nan)
+        activity.append(factor)
         starts.append(t_h)
         for fp in phases:
             v += factor * rates[(name, fp.phase.name)] * fp.duration_s / SECONDS_PER_HOUR
@@ -251,7 +255,7 @@ def fly(
         flights.append(phases)
     return FlightLog(
         np.array(starts), np.array(ends), tuple(names), tuple(flights), np.array(ambient),
-        np.array(knots), np.array(wear),
+        np.array(activity), np.array(knots), np.array(wear),
     )  # fmt: skip
 
 
