@@ -29,7 +29,7 @@ import signal
 import time
 import uuid
 from collections.abc import Generator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, CancelledError, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
@@ -38,6 +38,11 @@ import pandas as pd
 
 from pcm_phm.campaigns.storage import ChunkSpec
 from pcm_phm.errors import InputError
+
+MAX_RESUBMITS = 2
+"""Times a Dask chunk cancelled while its cluster runs on is submitted again (a worker lost
+between the gather of its result and the scheduler's recomputation can leave the client's
+future cancelled; the chunk is deterministic, so running it again gives the same records)."""
 
 __all__ = [
     "BuildError",
@@ -289,16 +294,23 @@ class DaskExecutor:
             except Exception as exc:
                 raise BuildError(f"the plan could not be sent to the Dask workers: {exc}") from exc
             token = uuid.uuid4().hex[:8]
-            for spec in chunks:
+            resubmits: dict[int, int] = {}
+
+            def submit(spec: ChunkSpec) -> Any:
+                attempt = resubmits.get(spec.index, 0)
                 future = client.submit(
                     run_chunk,
                     plan_future,
                     spec.start,
                     spec.stop,
-                    key=f"pcm-phm-chunk-{spec.index:05d}-{token}",
+                    key=f"pcm-phm-chunk-{spec.index:05d}-{token}-{attempt}",
                     pure=False,
                 )
                 pending[future] = spec
+                return future
+
+            for spec in chunks:
+                submit(spec)
             completed = as_completed(
                 list(pending), loop=client.loop, with_results=True, raise_errors=False
             )
@@ -311,6 +323,15 @@ class DaskExecutor:
                         result = future.result()
                     except Exception as exc:
                         result = exc
+                if (
+                    isinstance(result, CancelledError)
+                    and future.status != "error"
+                    and resubmits.get(spec.index, 0) < MAX_RESUBMITS
+                    and client.status == "running"
+                ):  # cancelled while the cluster lives on (a lost worker's race): run it again
+                    resubmits[spec.index] = resubmits.get(spec.index, 0) + 1
+                    completed.add(submit(spec))
+                    continue
                 if not isinstance(result, pd.DataFrame):  # run_chunk returns nothing else
                     # an exception (status "error") or a CancelledError (cluster gone); the
                     # status alone is not enough: a chunk whose result lived on a worker that
