@@ -34,7 +34,12 @@ def main() -> None:
     fleets = {
         "conditions, closed-form debris": {},
         "conditions, simulated debris": {"debris_source": "simulated"},
-        "missions": {"usage": "missions", "max_fh": 6000.0},
+        "missions": {"usage": "missions", "max_fh": 8000.0},
+        "missions without the particle-size spread": {
+            "usage": "missions",
+            "max_fh": 8000.0,
+            "particle_size_rel_std": 0.0,
+        },
     }
     print(
         f"calibration target (nominal unit, nominal mix): {target:.0f} h; "

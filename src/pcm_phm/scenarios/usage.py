@@ -9,9 +9,10 @@ independent flight conditions with flights:
    own parameters and intensities (:func:`phase_rate_table`); Archard's law on its simulated
    actuator speeds and supply pressure gives the debris the HP filter captures per hour of that
    phase (:func:`pcm_phm.scenarios.debris.simulated_debris_rate`; the LP stage and the
-   capture efficiency as everywhere). A 1-s snapshot's rate scatters by 7-34 % between seeds
-   depending on the phase (8 seeds, nominal unit): for one unit that scatter is a fixed part of
-   its own wear rate, like its wear coefficient.
+   capture efficiency as everywhere). The error of that sampling, measured on the nominal unit
+   over 8 seeds: a phase's 1-s rate scatters by 7-33 % (median 16 %); a mission's expected rate
+   by 6-19 % (offshore, with its long cruises, the most); the fleet mix's by 7.9 %. For one unit
+   it is a fixed part of its own wear rate, like its wear coefficient (25 %).
 3. **Flights.** Flights follow one another (:func:`fly`), each a mission drawn from the unit's
    mix, its phases and durations drawn from the mission table
    (:func:`pcm_phm.scenarios.missions.draw_flight`); a flight's wear is the sum over its phases
