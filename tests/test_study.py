@@ -168,6 +168,7 @@ def test_bad_config_values_fail_before_any_build(
         ("[evaluation]\nhistories = 0\nhealthy_histories = 0\n", "config.evaluation.histories"),
         ("[evaluation]\nhealthy_max_fh = 5.0\n", "config.evaluation.healthy_max_fh"),
         ("[evaluation]\nseeds = 5\n", "config.evaluation.seeds"),
+        ("[testing]\nusage = 'mission'\n", "config.testing.usage"),
     ):
         cfg = tmp_path / "c.toml"
         cfg.write_text(text)
@@ -175,6 +176,36 @@ def test_bad_config_values_fail_before_any_build(
         err = capsys.readouterr().err
         assert field in err and "Traceback" not in err
         assert not (tmp_path / "o").exists()
+
+
+def test_a_study_of_a_fleet_that_flies_missions(tmp_path: Path) -> None:
+    """``[testing] usage = "missions"`` reaches both fleets: their records carry the flights'
+    missions, phases and monitoring points, their oil leaves the conditions' 35-55 degC, and
+    every stage still runs to a report (a small quick study: 3 + 1 histories a fleet)."""
+    import pandas as pd
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(
+        "[testing]\nusage = 'missions'\nhistories = 3\nhealthy_histories = 1\n"
+        "[evaluation]\nhistories = 3\nhealthy_histories = 1\n[fault_study]\nenabled = false\n"
+    )
+    out = tmp_path / "o"
+    argv = ["study", "--quick", "--config", str(cfg), "--out", str(out), "--quiet"]
+    assert main([*argv, "--workers", "2"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["config"]["testing"]["usage"] == "missions"
+    for db in ("test-db", "eval-db"):
+        manifest = json.loads((out / db / "manifest.json").read_text())
+        assert manifest["config"]["usage"] == "missions" and manifest["complete"]
+        rec = pd.read_parquet(out / db / "data")
+        assert set(rec["monitoring_point"]) == {"ground_run", "in_flight"}
+        assert rec["mission"].notna().all() and (rec["wear_volume_m3"] >= 0).all()
+        assert rec["t_oil_c"].min() < 30.0 or rec["t_oil_c"].max() > 60.0
+    assert (out / "report.html").is_file()
+    for feat in ("F_co", "F_AS"):
+        assert m["features"][feat]["ra_mean"] is not None
+    lives = rec.groupby("history_id")["eol_fh"].first()  # no unit outlives the longer histories
+    assert lives[~rec.groupby("history_id")["healthy"].first()].notna().all()
 
 
 def test_quick_study_fault_stage(quick_study: Path) -> None:  # noqa: F811

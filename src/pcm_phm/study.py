@@ -105,6 +105,16 @@ EVALUATION_SEED_OFFSET = 1000
 """Default evaluation-fleet master seed = study seed + 1000; the development fleet uses study
 seed + 1, so the two never share a seed (an explicit ``[evaluation] seed`` must differ too)."""
 _ALLOWED = {k: set(v) for k, v in DEFAULT_CONFIG.items()}
+# testing-database options a study may set, absent from the defaults so that the default plans'
+# configurations (and the hashes that let a study resume its databases) stay what they were:
+# the debris source and the mission fleet (pcm_phm.campaigns.plans.USAGES)
+_ALLOWED["testing"] |= {
+    "debris_source",
+    "usage",
+    "monitoring_points",
+    "climate",
+    "particle_size_rel_std",
+}
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

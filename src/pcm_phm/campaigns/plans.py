@@ -98,6 +98,10 @@ PARTICLE_SIZE_REL_STD = 0.2
 """A mission fleet's unit-to-unit lognormal spread of its debris' mean particle diameter [-]
 (estimate: the wear mechanism and the LP filter's cut differ between units; the layer-1 blocking
 scales as 1/d and the deposit's Carman-Kozeny resistance as 1/d^2, so the life depends on it)."""
+MISSION_MAX_FH = 6000.0
+"""A mission fleet's longest history [h] unless ``max_fh`` is given: its lives spread further
+than the conditions fleet's (373-3566 h over 100 units, ``bench/fleet_life.py``), and a unit
+still flying at ``max_fh`` has no end of life to predict."""
 NOMINAL_PHASE_SNAPSHOTS = 4  # the nominal unit's snapshots per phase (mission calibration)
 NOMINAL_RATE_SEED = 20261216  # seed of the nominal unit's simulated rate table (calibration)
 NOMINAL_SNAPSHOTS = 8  # its snapshots per condition (the table's scatter then about 1-2 %)
@@ -351,6 +355,8 @@ def testing_plan(
     params, conditions, _, debris = _context()
     consts = _fleet_constants(params)
     if usage == "missions":
+        if "max_fh" not in ((config or {}).get("testing") or {}):
+            cfg["max_fh"] = MISSION_MAX_FH
         points = cfg.setdefault("monitoring_points", list(MONITORING_POINTS))
         if (
             not isinstance(points, list | tuple) or not points
