@@ -597,25 +597,47 @@ def unit_critical_occlusion(unit: PCMParams, fluid: FluidLaw) -> float:
     return float(critical_occlusion(unit.hp_filter, fluid))
 
 
+def _unit(
+    plan: Plan, unit_index: int
+) -> tuple[PCMParams, FluidLaw, float, list[np.random.SeedSequence]]:
+    """A testing/fault plan's unit ``unit_index``: its perturbed parameters, its true fluid law,
+    its own critical occlusion and its five random streams (parameters, fluid, sensor offsets,
+    trajectory, snapshots), as its history task draws them."""
+    params, _, unc, _ = _context()
+    streams = plan._rng_streams(unit_index, 5)
+    unit = perturb_params(params, unc, np.random.default_rng(streams[0]))
+    fluid = perturb_fluid(get_fluid(params.fluid.name), unc, np.random.default_rng(streams[1]))
+    return unit, fluid, unit_critical_occlusion(unit, fluid), streams
+
+
+def _trajectory(
+    plan: Plan, unit_index: int, unit: PCMParams, s_traj: np.random.SeedSequence, phi_crit: float
+) -> tuple[Any, np.ndarray, np.ndarray, list[str], float, float]:
+    """A unit's degradation path: (its mission usage or None, knot times [h], occlusion at
+    them, condition per hour (a conditions fleet's), end of life [h], particle diameter [m])."""
+    rng = np.random.default_rng(s_traj)
+    if plan.config.get("usage", "conditions") == "missions":
+        usage, log, phi, eol, d_unit = mission_trajectory(plan, unit, rng, phi_crit)
+        return (usage, log), log.knots_fh, phi, [], eol, d_unit
+    t_h, phi_h, cond_h, eol = history_trajectory(plan, unit_index, unit, rng, phi_crit)
+    return None, t_h, phi_h, cond_h, eol, _context()[3].particle_diameter_m
+
+
 def history_life(plan: Plan, unit_index: int) -> dict[str, Any]:
     """A testing plan's unit ``unit_index`` without its snapshots: its ``eol_fh`` (NaN if not
     reached by ``max_fh``) and ``phi_crit``, from the same random streams as its history task
     (the life the database's history of that index has); a mission fleet's also its
-    ``mission_mix``, ``pilot_intensity`` and ``environment_intensity``."""
-    params, _, unc, _ = _context()
-    s_par, s_fluid, _, s_traj, _ = plan._rng_streams(unit_index, 5)
-    unit = perturb_params(params, unc, np.random.default_rng(s_par))
-    fluid = perturb_fluid(get_fluid(params.fluid.name), unc, np.random.default_rng(s_fluid))
-    phi_crit = unit_critical_occlusion(unit, fluid)
-    rng = np.random.default_rng(s_traj)
-    if plan.config.get("usage", "conditions") == "missions":
-        usage, _, _, eol, d_unit = mission_trajectory(plan, unit, rng, phi_crit)
-        return {"eol_fh": eol, "phi_crit": phi_crit, "particle_diameter_m": d_unit,
-                "mission_mix": usage.mission_mix,
-                "pilot_intensity": usage.pilot_intensity,
-                "environment_intensity": usage.environment_intensity}  # fmt: skip
-    eol = history_trajectory(plan, unit_index, unit, rng, phi_crit)[3]
-    return {"eol_fh": eol, "phi_crit": phi_crit}
+    ``particle_diameter_m``, ``mission_mix``, ``pilot_intensity`` and
+    ``environment_intensity``."""
+    unit, _, phi_crit, streams = _unit(plan, unit_index)
+    flown, _, _, _, eol, d_unit = _trajectory(plan, unit_index, unit, streams[3], phi_crit)
+    out: dict[str, Any] = {"eol_fh": eol, "phi_crit": phi_crit}
+    if flown is not None:
+        usage = flown[0]
+        out.update(particle_diameter_m=d_unit, mission_mix=usage.mission_mix,
+                   pilot_intensity=usage.pilot_intensity,
+                   environment_intensity=usage.environment_intensity)  # fmt: skip
+    return out
 
 
 def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
@@ -624,10 +646,8 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
     hid = task.payload["history_id"]
     healthy = bool(task.payload["healthy"])
     unit_index = int(task.payload.get("unit", task.index))  # fault databases pair their units
-    s_par, s_fluid, s_off, s_traj, s_snap = plan._rng_streams(unit_index, 5)
-    unit = perturb_params(params, unc, np.random.default_rng(s_par))
+    unit, fluid, phi_crit, (_, _, s_off, s_traj, s_snap) = _unit(plan, unit_index)
     fluid_th = get_fluid(params.fluid.name)
-    fluid = perturb_fluid(fluid_th, unc, np.random.default_rng(s_fluid))
     rng_off = np.random.default_rng(s_off)
     sp = params.sensors
     offsets = {
@@ -639,17 +659,13 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
             ("t_oil_c", sp.oil_temperature),
         )
     }
-    phi_crit = unit_critical_occlusion(unit, fluid)
-    missions = cfg.get("usage", "conditions") == "missions"
+    flown, t_h, phi_h, cond_h, eol, d_unit = _trajectory(plan, hid, unit, s_traj, phi_crit)
+    missions = flown is not None
     if missions:
-        usage, log, phi_h, eol, d_unit = mission_trajectory(
-            plan, unit, np.random.default_rng(s_traj), phi_crit
-        )
-        t_h, cond_h = log.knots_fh, list[str]()
-    else:
-        t_h, phi_h, cond_h, eol = history_trajectory(
-            plan, hid, unit, np.random.default_rng(s_traj), phi_crit
-        )
+        from pcm_phm.scenarios.usage import ThermalModel, monitoring_instant
+
+        usage, log = flown
+        thermal = ThermalModel()
     hazard_hi = max(float(plan.extra_manifest["hazard_phi"][1]), phi_crit)
     step = float(cfg["step_fh"])
     if healthy:
@@ -684,8 +700,6 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
             mission_kw = None
             t_oil = None
             if missions:
-                from pcm_phm.scenarios.usage import ThermalModel, monitoring_instant
-
                 flight = log.flight_at(float(tk))
                 rng_pt = np.random.default_rng(s_op)
                 fp, since_s = monitoring_instant(log, flight, str(point), rng_pt)
@@ -694,7 +708,7 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
                 if math.isfinite(amb):  # the climate: ambient start, warm-up, hot day
                     op_c = cond.oil_temperature_mean_c
                     op_c += cond.oil_temperature_std_c * float(rng_pt.standard_normal())
-                    t_oil = ThermalModel().oil_c(amb, op_c, since_s)
+                    t_oil = thermal.oil_c(amb, op_c, since_s)
                 mission_kw = {
                     "mission": log.mission[flight], "phase": fp.phase.name,
                     # the flight's activity scales its wear and its pilot's inputs alike

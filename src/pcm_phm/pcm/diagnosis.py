@@ -337,7 +337,7 @@ def signatures(
     for hid, g in res.groupby("history_id", sort=True):
         g = g.sort_values("time_fh", kind="stable")
         t = g["time_fh"].to_numpy()
-        t0, tw = t[0], t
+        t0 = t[0]
         in_ref = t < t0 + reference_fh
         ref = _stats(g, in_ref)
         for tk in np.unique(t[t >= t0 + reference_fh + window_fh]):
@@ -351,7 +351,7 @@ def signatures(
                 "history_id": hid, "time_fh": float(tk),
                 **dict(zip(SIGNATURES[:5], d.tolist(), strict=True)),
                 "d_filter_jump": float(tail[0] - prev[0]),
-                "d_filter_trend": window_fh * _slope(tw[in_tail], g["r_filter"].to_numpy()[in_tail]),
+                "d_filter_trend": window_fh * _slope(t[in_tail], g["r_filter"].to_numpy()[in_tail]),
             })  # fmt: skip
     cols = ["history_id", "time_fh", *SIGNATURES]
     return pd.DataFrame(rows, columns=cols)

@@ -183,13 +183,10 @@ def nominal_mission_rate(
     flights) [m^3/h]: expected wear over expected time, per flight."""
     wear = time_s = 0.0
     for name, share in mix.items():
-        if share <= 0:
-            continue
-        m = library.mission(name)
-        secs = _expected_phase_seconds(m)
-        t = sum(secs.values())
-        wear += share * mission_rate(m, rates) * t
-        time_s += share * t
+        if share > 0:
+            secs = _expected_phase_seconds(library.mission(name))
+            wear += share * sum(rates[(name, p)] * t for p, t in secs.items())
+            time_s += share * sum(secs.values())
     return wear / time_s
 
 
