@@ -14,6 +14,7 @@ from pcm_phm.errors import InputError
 from pcm_phm.scenarios.conditions import default_conditions
 
 condition_counts = _plans.condition_counts
+condition_floor = _plans.condition_floor
 feature_selection_plan = _plans.feature_selection_plan
 make_testing_plan = _plans.testing_plan  # not named test*: pytest would collect it
 
@@ -28,6 +29,13 @@ def test_condition_counts_follow_shares() -> None:
     for name, k in counts.items():
         assert abs(k - 200 * c[name].share) < 1.0
     assert sum(condition_counts(c, 7).values()) == 7
+    # given shares and a floor: every condition its floor, the rest by the shares
+    shares = {n: (0.9 if n == "ground" else 0.1 / (len(c) - 1)) for n in c}
+    counts = condition_counts(c, 200, shares, floor=5)
+    assert sum(counts.values()) == 200 and min(counts.values()) >= 5
+    for name, k in counts.items():
+        assert abs(k - (5 + 170 * shares[name])) < 1.0
+    assert condition_floor(200, 6) == 5 and condition_floor(12, 6) == 1
 
 
 def test_feature_selection_plan_levels_span_new_to_jammed() -> None:
@@ -87,6 +95,24 @@ def test_lvdt_speed_estimate_recovers_a_sine() -> None:
     truth = 0.01 * 2 * np.pi * 1.5 * np.cos(2 * np.pi * 1.5 * t)
     inner = slice(100, -100)
     assert math.sqrt(np.mean((v[inner] - truth[inner]) ** 2)) < 0.02 * np.abs(truth).max()
+    # the exact derivative of a quadratic, edges included (the polynomial fits there)
+    q = 3.0 + 2.0 * t - 5.0 * t**2
+    np.testing.assert_allclose(lvdt_speeds(q, dt), 2.0 - 10.0 * t, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("n", [1000, 2000, 52, 51, 9, 5])
+def test_lvdt_speeds_are_scipys_savitzky_golay_derivative(n: int) -> None:
+    """The precomputed linear maps give scipy's ``savgol_filter(mode="interp")`` (the oracle)
+    to round-off, interior and both edges, for windows shorter than the default too."""
+    from scipy.signal import savgol_filter
+
+    from pcm_phm.campaigns.records import SAVGOL_ORDER, SAVGOL_WINDOW
+
+    rng = np.random.default_rng(n)
+    x = np.cumsum(rng.standard_normal(n)) * 1e-4 + 0.01 * np.sin(np.arange(n) / 25.0)
+    win = min(SAVGOL_WINDOW, (n // 2) * 2 - 1)
+    ref = savgol_filter(x, win, SAVGOL_ORDER, deriv=1, delta=1e-3)
+    np.testing.assert_allclose(lvdt_speeds(x, 1e-3), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
 def test_healthy_max_fh_shortens_healthy_histories_only() -> None:
@@ -108,6 +134,30 @@ def test_healthy_max_fh_shortens_healthy_histories_only() -> None:
     bad = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 100.0}}  # < step_fh
     with pytest.raises(InputError, match="healthy_max_fh"):
         make_testing_plan(1, 1, seed=4, config=bad)
+
+
+def test_feature_selection_oil_temperature_band() -> None:
+    """Issue 10: ``oil_temperature_c = [low, high]`` draws each simulation's oil temperature
+    uniformly in the band (the records' mean reading is the drawn temperature within its noise
+    and offset); the plan without it keeps its config; a bad band names the field."""
+    from pcm_phm.campaigns.plans import feature_selection_plan
+    from pcm_phm.errors import InputError
+
+    small = {"levels": 2, "per_level": 30, "duration_s": 0.2, "windows": 1, "hazard_levels": 0}
+    base = feature_selection_plan(2, 30, seed=3, config={"feature_selection": small})
+    none = {"feature_selection": {**small, "oil_temperature_c": None}}
+    assert feature_selection_plan(2, 30, seed=3, config=none).config == base.config
+    band = {"feature_selection": {**small, "oil_temperature_c": [0.0, 90.0]}}
+    plan = feature_selection_plan(2, 30, seed=3, config=band)
+    t = np.array([plan.run_task(task)["t_oil_c"].iloc[0] for task in plan.tasks[:30]])
+    t0 = np.array([base.run_task(task)["t_oil_c"].iloc[0] for task in base.tasks[:30]])
+    assert t.min() > -3.0 and t.max() < 93.0 and t.std() > 15.0  # uniform 0-90: std 26
+    assert t0.min() > 25.0 and t0.max() < 70.0  # the conditions' own, 35-55 degC nominal
+    for bad in ([90.0, 0.0], [0.0], "hot", [0.0, 200.0]):
+        with pytest.raises(InputError, match="oil_temperature_c"):
+            feature_selection_plan(
+                2, 30, config={"feature_selection": {**small, "oil_temperature_c": bad}}
+            )
 
 
 def test_feature_selection_plan_refines_the_hazard_band() -> None:

@@ -127,6 +127,20 @@ def test_discretised_dryden_matches_the_analytic_psd_and_variance(component: str
     assert abs(ratio[(f >= edges[0]) & (f < edges[-1])].mean() - 1.0) < 0.03
 
 
+def test_the_state_recursion_is_phi_to_the_k_plus_the_noise() -> None:
+    """run_lti's compiled recursion: without noise x[k] = Φ^k x0 exactly (to round-off); with
+    noise the one-step residual x[k+1] - Φ x[k] is the noise, whose sample covariance is Q_d."""
+    a, b, _ = dryden_state_space("w", 1.0, 40.0, 30.0)
+    phi, q = discretise(a, b, 0.05)
+    x0 = np.array([0.3, -0.2])
+    out = run_lti(phi, np.zeros_like(q), 50, np.random.default_rng(0), x0)
+    expect = np.array([np.linalg.matrix_power(phi, k) @ x0 for k in range(50)])
+    np.testing.assert_allclose(out, expect, rtol=1e-12, atol=1e-15)
+    out = run_lti(phi, q, 200_000, np.random.default_rng(1))
+    resid = out[1:] - out[:-1] @ phi.T
+    np.testing.assert_allclose(np.cov(resid.T), q, rtol=0.02, atol=0.02 * np.abs(q).max())
+
+
 def _half_power_hz(f: np.ndarray, pxx: np.ndarray, f_bw: float) -> float:
     """Where the PSD falls to half its low-frequency plateau (mean below 0.25 f_bw): a quadratic
     fit of log PSD against log f over 0.6-1.6 f_bw, solved for log(1/2)."""

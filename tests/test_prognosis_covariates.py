@@ -89,3 +89,34 @@ def test_operating_condition_enters_the_model_as_inputs() -> None:
     np.testing.assert_allclose(mm.adjust(m.output(x, one)[0], one), z_ref, rtol=1e-10)
     with pytest.raises(InputError, match="covariate_terms"):
         MeasurementModel.fit(df["d"], df["z"], "F", covariates=df)
+
+
+def test_an_adjustment_that_flattens_the_table_falls_back_to_the_plain_one() -> None:
+    """A covariate whose level means follow the degradation (as an oil temperature would if
+    the levels had been simulated at different temperatures) while inside a level it drives the
+    feature the other way: the within-level fit removes more than the covariate's share and the
+    adjusted table loses its change, so the fit warns and keeps the plain table, which keeps the
+    raw records' direction (MIN_ADJUSTED_SPAN). Without that coupling the adjustment is used."""
+    import warnings
+
+    from pcm_phm.prognosis.measurement import MIN_ADJUSTED_SPAN
+
+    rng = np.random.default_rng(5)
+    d = np.repeat(np.linspace(0.0, 1.0, 6), 40)
+    limit, g0 = 10.0, 8.0
+    for coupled, expect_plain in ((True, True), (False, False)):
+        x = (25.0 * d if coupled else 0.0) + rng.normal(0.0, 1.0, d.size)
+        gap = g0 * (1.0 - 0.5 * d) * np.exp(-0.05 * x * (1.0 if coupled else 0.0) + 0.02 * x)
+        z = limit - gap * np.exp(rng.normal(0.0, 0.01, d.size))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            m = MeasurementModel.fit(
+                d, z, "f", covariates={"x": x}, covariate_terms=[("linear", "x")]
+            )
+        plain = MeasurementModel.fit(d, z, "f")
+        if expect_plain:
+            assert any("fitted without covariates" in str(w.message) for w in caught)
+            assert m.covariates is None and np.array_equal(m.mean, plain.mean)
+        else:
+            assert not caught and m.covariates is not None
+            assert np.ptp(m.mean) >= MIN_ADJUSTED_SPAN * np.ptp(plain.mean)

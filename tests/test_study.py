@@ -178,34 +178,58 @@ def test_bad_config_values_fail_before_any_build(
         assert not (tmp_path / "o").exists()
 
 
-def test_a_study_of_a_fleet_that_flies_missions(tmp_path: Path) -> None:
-    """``[testing] usage = "missions"`` reaches both fleets: their records carry the flights'
-    missions, phases and monitoring points, their oil leaves the conditions' 35-55 degC, and
-    every stage still runs to a report (a small quick study: 3 + 1 histories a fleet)."""
+def test_the_study_fleets_fly_missions(quick_study: Path) -> None:
+    """The default fleets fly missions (issue 10): both fleets' records carry the flights'
+    missions, phases and monitoring points (a ground run every step, in flight every
+    ``in_flight_step_fh``), their oil leaves the conditions' 35-55 degC, the feature-selection
+    database spans the monitor's oil window, and no failing unit outlives its history."""
+    import pandas as pd
+
+    m = json.loads((quick_study / "metrics.json").read_text())
+    assert m["config"]["testing"]["usage"] == "missions"
+    fs = json.loads((quick_study / "fs-db" / "manifest.json").read_text())
+    assert fs["config"]["oil_temperature_c"] == [0.0, 90.0]
+    t_fs = pd.read_parquet(quick_study / "fs-db" / "data", columns=["t_oil_c"])["t_oil_c"]
+    assert t_fs.min() < 15.0 and t_fs.max() > 75.0
+    for db in ("test-db", "eval-db"):
+        manifest = json.loads((quick_study / db / "manifest.json").read_text())
+        assert manifest["config"]["usage"] == "missions" and manifest["complete"]
+        rec = pd.read_parquet(quick_study / db / "data")
+        assert set(rec["monitoring_point"]) == {"ground_run", "in_flight"}
+        assert rec["mission"].notna().all() and (rec["wear_volume_m3"] >= 0).all()
+        assert rec["t_oil_c"].min() < 30.0 or rec["t_oil_c"].max() > 60.0
+        lives = rec.groupby("history_id")["eol_fh"].first()
+        assert lives[~rec.groupby("history_id")["healthy"].first()].notna().all()
+    for feat in ("F_co", "F_AS"):
+        assert m["features"][feat]["ra_mean"] is not None
+
+
+def test_a_study_of_a_conditions_fleet(tmp_path: Path) -> None:
+    """``[testing] usage = "conditions"`` gives the study before the missions: one flight
+    condition per hour, no mission options in either fleet's config, the conditions' own oil
+    temperatures in the feature-selection database; every stage still runs to a report
+    (a small quick study: 3 + 1 histories a fleet)."""
     import pandas as pd
 
     cfg = tmp_path / "c.toml"
     cfg.write_text(
-        "[testing]\nusage = 'missions'\nhistories = 3\nhealthy_histories = 1\n"
+        "[testing]\nusage = 'conditions'\nhistories = 3\nhealthy_histories = 1\n"
         "[evaluation]\nhistories = 3\nhealthy_histories = 1\n[fault_study]\nenabled = false\n"
     )
     out = tmp_path / "o"
     argv = ["study", "--quick", "--config", str(cfg), "--out", str(out), "--quiet"]
     assert main([*argv, "--workers", "2"]) == 0
     m = json.loads((out / "metrics.json").read_text())
-    assert m["config"]["testing"]["usage"] == "missions"
+    assert "oil_temperature_c" not in m["config"]["feature_selection"]
     for db in ("test-db", "eval-db"):
         manifest = json.loads((out / db / "manifest.json").read_text())
-        assert manifest["config"]["usage"] == "missions" and manifest["complete"]
+        assert manifest["config"]["usage"] == "conditions"
+        assert not {"monitoring_points", "in_flight_step_fh"} & set(manifest["config"])
         rec = pd.read_parquet(out / db / "data")
-        assert set(rec["monitoring_point"]) == {"ground_run", "in_flight"}
-        assert rec["mission"].notna().all() and (rec["wear_volume_m3"] >= 0).all()
-        assert rec["t_oil_c"].min() < 30.0 or rec["t_oil_c"].max() > 60.0
+        assert "monitoring_point" not in rec.columns
     assert (out / "report.html").is_file()
     for feat in ("F_co", "F_AS"):
         assert m["features"][feat]["ra_mean"] is not None
-    lives = rec.groupby("history_id")["eol_fh"].first()  # no unit outlives the longer histories
-    assert lives[~rec.groupby("history_id")["healthy"].first()].notna().all()
 
 
 def test_quick_study_fault_stage(quick_study: Path) -> None:  # noqa: F811

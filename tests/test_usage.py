@@ -16,6 +16,7 @@ from pcm_phm.scenarios.usage import (
     fly,
     life_statistics,
     mission_rate,
+    monitoring_condition_shares,
     monitoring_phase,
     nominal_mission_rate,
 )
@@ -195,3 +196,50 @@ def test_mission_configuration_errors_and_life_statistics() -> None:
     assert s["n"] == 3 and s["n_censored"] == 1
     assert s["mean_fh"] == pytest.approx(1200.0) and s["std_fh"] == pytest.approx(200.0)
     assert s["min_fh"] == 1000.0 and s["max_fh"] == 1400.0
+
+
+def test_in_flight_snapshots_every_few_steps_keep_the_other_draws() -> None:
+    """With ``in_flight_step_fh`` = 2 x ``step_fh`` the ground run is still taken every step
+    and the in-flight snapshot every other step; every record kept is the every-step
+    database's record (each snapshot's seed is spawned whether it is taken or not)."""
+    base = {"usage": "missions", "duration_s": 0.2, "step_fh": 100.0, "max_fh": 800.0}
+    every = make_testing_plan(1, 0, seed=3, config={"testing": base})
+    sparse = make_testing_plan(
+        1, 0, seed=3, config={"testing": {**base, "in_flight_step_fh": 200.0}}
+    )
+    a, b = every.run_task(every.tasks[0]), sparse.run_task(sparse.tasks[0])
+    t_air = b.loc[b["monitoring_point"] == "in_flight", "time_fh"].unique()
+    t_ground = b.loc[b["monitoring_point"] == "ground_run", "time_fh"].unique()
+    assert len(t_ground) >= 8 and (t_ground == a["time_fh"].unique()).all()
+    np.testing.assert_allclose(t_air, t_ground[::2])
+    key = ["time_fh", "monitoring_point", "window"]
+    kept = a.merge(b[key], on=key).sort_values(key).reset_index(drop=True)
+    pd.testing.assert_frame_equal(kept, b.sort_values(key).reset_index(drop=True))
+    for bad in (150.0, 50.0, "often"):
+        with pytest.raises(InputError, match="in_flight_step_fh"):
+            make_testing_plan(1, 0, config={"testing": {**base, "in_flight_step_fh": bad}})
+
+
+def test_the_monitors_condition_mix_is_what_its_snapshots_see() -> None:
+    """``monitoring_condition_shares``: ground runs alone are all "ground"; with in-flight
+    snapshots every 5th step the ground share is 5/6; the in-flight shares agree with a
+    Monte-Carlo of the snapshots themselves (the flight in progress at random times of a
+    long log of the fleet mix, its airborne phase drawn as the database draws it)."""
+    from pcm_phm.scenarios.conditions import default_conditions
+
+    names = list(default_conditions())
+    only_ground = monitoring_condition_shares(LIB, names, ["ground_run"])
+    assert only_ground["ground"] == 1.0 and sum(only_ground.values()) == 1.0
+    both = monitoring_condition_shares(LIB, names, ["ground_run", "in_flight"], 5)
+    assert both["ground"] == pytest.approx(5.0 / 6.0, abs=1e-12)
+    air = monitoring_condition_shares(LIB, names, ["in_flight"])
+    assert air["ground"] == 0.0 and sum(air.values()) == pytest.approx(1.0)
+    usage = UnitUsage(dict(LIB.fleet.mission_mix), 1.0, 1.0)
+    log = fly(usage, LIB, _rates(), 20_000.0, np.random.default_rng(21))
+    rng = np.random.default_rng(22)
+    seen = [
+        monitoring_phase(log, log.flight_at(float(t)), "in_flight", rng).phase.condition
+        for t in rng.uniform(0.0, 19_900.0, 6000)
+    ]
+    for c in names:  # binomial standard error <= 0.0065 at 6000 draws
+        assert np.mean([s == c for s in seen]) == pytest.approx(air[c], abs=0.025), c

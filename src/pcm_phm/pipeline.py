@@ -276,13 +276,18 @@ class Pipeline:
         )
 
     def prognose(
-        self, fleet: pd.DataFrame, detection: DetectionResult, progress: bool = False
+        self,
+        fleet: pd.DataFrame,
+        detection: DetectionResult,
+        progress: bool = False,
+        workers: int = 1,
     ) -> PrognosisResult:
-        """Step ``prognosis``: every detected faulty history of ``fleet`` prognosed and scored."""
-        return self._prognose(fleet[~self.locked_out(fleet)], detection, progress)
+        """Step ``prognosis``: every detected faulty history of ``fleet`` prognosed and scored
+        (in ``workers`` processes; the result does not depend on it)."""
+        return self._prognose(fleet[~self.locked_out(fleet)], detection, progress, workers)
 
     def _prognose(
-        self, kept: pd.DataFrame, detection: DetectionResult, progress: bool
+        self, kept: pd.DataFrame, detection: DetectionResult, progress: bool, workers: int = 1
     ) -> PrognosisResult:
         from pcm_phm.pcm.prognosis import detection_times, prognose_database
 
@@ -293,7 +298,7 @@ class Pipeline:
             kept, self.feature, self.measurement_model, detection_times(detection.per_history),
             hazard_degradation=self.hazard, phi_crit=self.phi_crit, n_particles=c.particles,
             seed=c.seed, method=c.method, threshold=c.threshold, tune_noise=c.tune_noise,
-            critical_spread=self.critical_spread, progress=progress,
+            critical_spread=self.critical_spread, progress=progress, workers=workers,
         )  # fmt: skip
 
     def run(
@@ -301,11 +306,13 @@ class Pipeline:
         fleet: pd.DataFrame,
         progress: bool = False,
         step: Callable[[str, Callable[[], Any]], Any] | None = None,
+        workers: int = 1,
     ) -> FleetResult:
         """The steps ``detection`` and ``prognosis`` on ``fleet`` (a testing feature table).
 
         ``step(name, fn)`` runs each step's ``fn`` and returns its result (e.g. to time it); by
-        default the steps just run."""
+        default the steps just run. The prognosis runs in ``workers`` processes (the result
+        does not depend on it)."""
         from pcm_phm.evaluation.summary import detection_summary
 
         def plain(name: str, fn: Callable[[], Any]) -> Any:
@@ -318,7 +325,7 @@ class Pipeline:
         kept = fleet[~locked]  # gated once here
         det = run("detection", lambda: self._detect(kept, fleet, diag))
         summary = detection_summary(det.per_history, seed=self.config.seed)
-        res = run("prognosis", lambda: self._prognose(kept, det, progress))
+        res = run("prognosis", lambda: self._prognose(kept, det, progress, workers))
         summary["records_locked_out"] = int(locked.sum())
         if self.validator is not None:
             summary["records_untrusted"] = int(untrusted.sum())

@@ -42,13 +42,25 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "duration_s": 2.0,
         "windows": 4,
         "hazard_levels": 4,
+        # the monitor's oil window (features.envelope.VALID_OIL_TEMPERATURE_C), uniformly: the
+        # mission fleets' records span cold ground runs to hot days (issue 10)
+        "oil_temperature_c": [0.0, 90.0],
     },  # fmt: skip
-    "testing": {  # the development fleet (master seed = study seed + 1)
+    # The development fleet (master seed = study seed + 1). It flies missions (issue 10,
+    # pcm_phm.scenarios.usage): each unit its mission mix, pilot and turbulence, its wear from
+    # the simulated motion of every phase it flies, climate and warm-up; a monitoring snapshot
+    # of the pre-flight ground run every step_fh and of an airborne instant every
+    # in_flight_step_fh (50 fh: a fifth of the steps, which keeps the study in its time budget;
+    # chosen for cost, before any result).
+    "testing": {
         "histories": 50,
         "healthy_histories": 25,
         "step_fh": 10.0,
         "duration_s": 1.0,
         "windows": 2,
+        "usage": "missions",
+        "monitoring_points": ["ground_run", "in_flight"],
+        "in_flight_step_fh": 50.0,
     },
     # The evaluation fleet: the [testing] design (step_fh, duration_s, windows) with its own
     # histories and seed. seed None = study seed + EVALUATION_SEED_OFFSET. 60 healthy histories:
@@ -105,16 +117,14 @@ EVALUATION_SEED_OFFSET = 1000
 """Default evaluation-fleet master seed = study seed + 1000; the development fleet uses study
 seed + 1, so the two never share a seed (an explicit ``[evaluation] seed`` must differ too)."""
 _ALLOWED = {k: set(v) for k, v in DEFAULT_CONFIG.items()}
-# testing-database options a study may set, absent from the defaults so that the default plans'
-# configurations (and the hashes that let a study resume its databases) stay what they were:
-# the debris source and the mission fleet (pcm_phm.campaigns.plans.USAGES)
-_ALLOWED["testing"] |= {
-    "debris_source",
-    "usage",
-    "monitoring_points",
-    "climate",
-    "particle_size_rel_std",
-}
+# testing-database options a study may set beyond its defaults (pcm_phm.campaigns.plans):
+# the debris source of a conditions fleet, a mission fleet's climate, particle-size spread and
+# longest history
+_ALLOWED["testing"] |= {"debris_source", "climate", "particle_size_rel_std", "max_fh"}
+_ALLOWED["feature_selection"] |= {"condition_shares"}  # default: the monitor's (_monitor_shares)
+MISSION_ONLY = ("monitoring_points", "in_flight_step_fh", "climate", "particle_size_rel_std")
+"""[testing] options of a mission fleet: dropped when a study's config sets usage = "conditions"
+(the fleet of every study before issue 10's missions, one flight condition per hour)."""
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -144,9 +154,41 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False)
                         f"config.{sec}.{key}", table[key], f"one of {sorted(_ALLOWED[sec])}"
                     )
         cfg = _merge(cfg, user)
+    if cfg["testing"].get("usage") == "conditions":  # the study before issue 10's missions:
+        for key in MISSION_ONLY:  # no mission options, the conditions' own oil temperatures
+            cfg["testing"].pop(key, None)
+        cfg["feature_selection"].pop("oil_temperature_c", None)
+    elif cfg["feature_selection"].get("condition_shares") is None:
+        cfg["feature_selection"]["condition_shares"] = _monitor_shares(cfg["testing"])
     _check_values(cfg)
     cfg["quick"] = bool(quick)
     return cfg
+
+
+def _monitor_shares(testing: dict[str, Any]) -> dict[str, float] | None:
+    """The feature-selection database's condition mix for a mission fleet's monitor: the share
+    of its records each condition has (``pcm_phm.scenarios.usage.monitoring_condition_shares``;
+    ground runs every step, in flight every ``in_flight_step_fh``), rounded to 1e-6; None
+    (the time shares) if the options are not a mission fleet's valid ones (the testing plan
+    then names the error)."""
+    from pcm_phm.campaigns.plans import MONITORING_POINTS
+    from pcm_phm.scenarios.conditions import default_conditions
+    from pcm_phm.scenarios.missions import default_missions
+    from pcm_phm.scenarios.usage import monitoring_condition_shares
+
+    points = testing.get("monitoring_points", list(MONITORING_POINTS))
+    step, every = testing.get("step_fh", 10.0), testing.get("in_flight_step_fh")
+    try:
+        ratio = 1 if every is None else max(1, round(float(every) / float(step)))
+        valid = bool(points) and set(points) <= set(MONITORING_POINTS)
+    except (TypeError, ValueError):
+        return None
+    if not valid:
+        return None
+    shares = monitoring_condition_shares(
+        default_missions(), list(default_conditions()), list(points), ratio
+    )
+    return {c: round(v, 6) for c, v in shares.items()}
 
 
 def _check_values(cfg: dict[str, Any]) -> None:
@@ -450,6 +492,7 @@ def run_study(
 
     spread = critical_spread(manifest)
     pipelines = {f: Pipeline(fs_feat, f, hazard, phi_crit, pcfg, spread) for f in features}
+    local_workers = workers if workers is not None else (os.cpu_count() or 1)  # the prognosis'
 
     def fleet(name: str, records: pd.DataFrame, folder: Path, fig_dir: Path) -> dict[str, Any]:
         """The frozen chain (feature model, detector, measurement models, prognosis) on a fleet."""
@@ -459,7 +502,7 @@ def run_study(
             def timed(step: str, fn: Callable[[], Any], feat: str = feat) -> Any:
                 return stage(f"{name}_{step}_{feat}")(fn)
 
-            res = pipe.run(records, step=timed)
+            res = pipe.run(records, step=timed, workers=local_workers)
             res.write(folder, fig_dir)
             summary[feat] = res.summary()
         return summary
@@ -536,6 +579,7 @@ def run_study(
                 loco=not quick,
                 validation_samples=(13, 45) if quick else None,
                 training_samples=(1, 5, 9, 33, 37, 41) if quick else None,
+                workers=local_workers,
             )
             plot_validation(res, figs / "phme20.png")
             return res

@@ -35,6 +35,7 @@ from typing import Any, Protocol
 
 import cloudpickle
 import pandas as pd
+from threadpoolctl import threadpool_limits
 
 from pcm_phm.campaigns.storage import ChunkSpec
 from pcm_phm.errors import InputError
@@ -89,7 +90,18 @@ class BuildError(RuntimeError):
 
 
 def run_chunk(plan: PlanLike, start: int, stop: int) -> pd.DataFrame:
-    """Run tasks ``[start, stop)`` of ``plan`` in task order and concatenate their records."""
+    """Run tasks ``[start, stop)`` of ``plan`` in task order and concatenate their records.
+
+    The BLAS runs single-threaded meanwhile: every executor runs one chunk per core, and
+    OpenBLAS's own threads (busy-waiting between the small matrix products of a mission
+    snapshot) halved the throughput of two workers on two cores (measured: 4 mission histories
+    on 2 workers, 20.7 s against 11.5 s single-threaded). The records are then also the same
+    whichever executor builds them."""
+    with threadpool_limits(limits=1):
+        return _run_chunk(plan, start, stop)
+
+
+def _run_chunk(plan: PlanLike, start: int, stop: int) -> pd.DataFrame:
     frames = []
     for position in range(start, stop):
         task = plan.tasks[position]

@@ -69,6 +69,16 @@ FS_DEFAULTS: dict[str, Any] = {
     # measurement model's table near critical then rests on 5 levels of 200 simulations each.
     "hazard_levels": 4,
 }
+# [feature_selection] condition_shares = {condition = share, ...} (issue 10, optional): the
+# simulations of each level split across the conditions by these shares instead of the time
+# shares. A study whose fleets fly missions sets its monitor's record mix
+# (pcm_phm.scenarios.usage.monitoring_condition_shares): mostly ground runs.
+# [feature_selection] oil_temperature_c = [low, high] (issue 10, optional): each simulation's oil
+# temperature drawn uniformly in that band [degC] (its own stream) instead of from its
+# condition's (35-55 degC); the other draws are unchanged. The study, whose fleets fly missions,
+# sets the monitor's oil window (pcm_phm.features.envelope.VALID_OIL_TEMPERATURE_C, 0-90 degC):
+# its records span the climate's cold ground runs and hot days, so the healthy baseline and the
+# measurement model must cover every temperature the monitor accepts.
 TEST_DEFAULTS: dict[str, Any] = {
     "histories": 50,
     "healthy_histories": 25,
@@ -93,7 +103,10 @@ and warms up (:class:`~pcm_phm.scenarios.usage.ThermalModel`)."""
 MONITORING_POINTS = ("ground_run", "in_flight")
 """Where a mission fleet's monitoring snapshots are taken, each step (all by default):
 ``ground_run``, the flight's pre-flight ground run (a repeatable condition, what a real
-monitor would use); ``in_flight``, an airborne phase at a random instant of the flight."""
+monitor would use); ``in_flight``, an airborne phase at a random instant of the flight. With
+``[testing] in_flight_step_fh`` (a whole multiple of ``step_fh``) the in-flight snapshot is
+taken only every that many flight hours (the ground run still every step); the draws of every
+snapshot are those of the every-step database."""
 PARTICLE_SIZE_REL_STD = 0.2
 """A mission fleet's unit-to-unit lognormal spread of its debris' mean particle diameter [-]
 (estimate: the wear mechanism and the LP filter's cut differ between units; the layer-1 blocking
@@ -134,15 +147,32 @@ def _tables_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def condition_counts(conditions: dict[str, Condition], n: int) -> dict[str, int]:
-    """Split ``n`` simulations across conditions in proportion to their shares (largest remainder)."""
+def condition_counts(
+    conditions: dict[str, Condition],
+    n: int,
+    shares: dict[str, float] | None = None,
+    floor: int = 0,
+) -> dict[str, int]:
+    """Split ``n`` simulations across conditions in proportion to their time shares, or to
+    ``shares`` (condition -> share, summing to 1) when given (largest remainder), each
+    condition first given ``floor`` of them (``floor`` x conditions <= ``n``)."""
     names = list(conditions)
-    exact = np.array([conditions[c].share * n for c in names])
+    rest = n - floor * len(names)
+    exact = np.array([(conditions[c].share if shares is None else shares[c]) * rest for c in names])
     counts = np.floor(exact).astype(int)
     order = np.argsort(-(exact - counts), kind="stable")
-    for i in order[: n - int(counts.sum())]:
+    for i in order[: rest - int(counts.sum())]:
         counts[i] += 1
-    return {c: int(k) for c, k in zip(names, counts, strict=True)}
+    return {c: int(k) + floor for c, k in zip(names, counts, strict=True)}
+
+
+def condition_floor(per_level: int, n_conditions: int) -> int:
+    """Simulations every condition has in a level of a feature-selection database with
+    ``condition_shares`` [-]: 5, or fewer so that the floors take at most half the level (at
+    least 1). The fault diagnosis fits an intercept per condition on the healthy level (issue
+    11): a monitor's mix of 5/6 ground runs would leave take-off, hover and manoeuvre 2-3
+    simulations of 200."""
+    return max(1, min(5, per_level // (2 * n_conditions)))
 
 
 @dataclass
@@ -235,8 +265,28 @@ def feature_selection_plan(
     cfg["hazard_levels"] = _check_int(
         "config.feature_selection.hazard_levels", cfg.get("hazard_levels", 0), 0
     )
+    if cfg.get("oil_temperature_c") is None:  # absent and None alike: each condition's own
+        cfg.pop("oil_temperature_c", None)  # (kept out of the config: its hash is unchanged)
+    else:
+        band = cfg["oil_temperature_c"]
+        if (
+            not isinstance(band, list | tuple) or len(band) != 2
+            or any(isinstance(v, bool) or not isinstance(v, int | float) for v in band)
+            or not -60.0 <= band[0] < band[1] <= 150.0
+        ):  # fmt: skip
+            raise InputError(
+                "config.feature_selection.oil_temperature_c", band,
+                "[low, high] oil temperatures in degC, -60 <= low < high <= 150",
+            )  # fmt: skip
+        cfg["oil_temperature_c"] = [float(band[0]), float(band[1])]
     params, conditions, _, _ = _context()
-    counts = condition_counts(conditions, cfg["per_level"])
+    if cfg.get("condition_shares") is None:  # absent and None alike: the time shares
+        cfg.pop("condition_shares", None)
+    else:
+        cfg["condition_shares"] = _check_shares(cfg["condition_shares"], list(conditions))
+    shares = cfg.get("condition_shares")
+    floor = 0 if shares is None else condition_floor(cfg["per_level"], len(conditions))
+    counts = condition_counts(conditions, cfg["per_level"], shares, floor)
     occlusions = [lev / (cfg["levels"] - 1) for lev in range(cfg["levels"])]
     if cfg["hazard_levels"]:
         lo, hi = _fleet_constants(params)["hazard_phi"]
@@ -258,6 +308,26 @@ def feature_selection_plan(
     full = {"kind": KIND_FS, **cfg, "tables": _tables_digest(), "package_version": __version__}
     extra = {**_fleet_constants(params), "condition_counts": counts}
     return Plan(KIND_FS, full, seed, tasks, extra)
+
+
+def _check_shares(shares: Any, names: list[str]) -> dict[str, float]:
+    """``[feature_selection] condition_shares``: a table condition -> share >= 0 over known
+    conditions, not all zero; returned over every condition, normalised to sum 1."""
+    ok = (
+        isinstance(shares, dict)
+        and set(shares) <= set(names)
+        and all(
+            not isinstance(v, bool) and isinstance(v, int | float) and v >= 0
+            for v in shares.values()
+        )
+    )
+    total = sum(shares.values()) if ok else 0.0
+    if not ok or not total > 0:
+        raise InputError(
+            "config.feature_selection.condition_shares", shares,
+            f"a table of shares >= 0 (not all 0) of conditions {names}",
+        )  # fmt: skip
+    return {c: float(shares.get(c, 0.0)) / total for c in names}
 
 
 def _snapshot(
@@ -298,12 +368,17 @@ def _snapshot(
 def _run_fs_task(plan: Plan, task: Task) -> pd.DataFrame:
     params, conditions, unc, _ = _context()
     pl = task.payload
-    s_par, s_fluid, s_op, s_sim = plan._rng_streams(task.index, 4)
+    s_par, s_fluid, s_op, s_sim, s_temp = plan._rng_streams(task.index, 5)
     unit = perturb_params(params, unc, np.random.default_rng(s_par))
     fluid_th = get_fluid(params.fluid.name)
     fluid = perturb_fluid(fluid_th, unc, np.random.default_rng(s_fluid))
     cond = conditions[pl["condition"]]
-    res = _snapshot(pl["occlusion"], cond, plan.config["duration_s"], s_op, s_sim, unit, fluid, unc)
+    band = plan.config.get("oil_temperature_c")  # uniform over it (its own stream), if given
+    t_oil = None if band is None else float(np.random.default_rng(s_temp).uniform(*band))
+    res = _snapshot(
+        pl["occlusion"], cond, plan.config["duration_s"], s_op, s_sim, unit, fluid, unc,
+        temperature_c=t_oil,
+    )  # fmt: skip
     phi_crit = plan.extra_manifest["phi_crit"]
     rows = window_records(res, plan.config["windows"], params, fluid_th)
     seed_int = int(s_sim.generate_state(1)[0])
@@ -367,6 +442,14 @@ def testing_plan(
                 f"a non-empty list of distinct points of {list(MONITORING_POINTS)}",
             )  # fmt: skip
         cfg["monitoring_points"] = list(points)
+        if "in_flight_step_fh" in cfg:
+            every = cfg["in_flight_step_fh"]
+            ratio = every / cfg["step_fh"] if isinstance(every, int | float) else math.nan
+            if isinstance(every, bool) or not (ratio >= 1 and abs(ratio - round(ratio)) < 1e-9):
+                raise InputError(
+                    "config.testing.in_flight_step_fh", every,
+                    f"a whole multiple of step_fh ({cfg['step_fh']} fh)",
+                )  # fmt: skip
         psd = cfg.setdefault("particle_size_rel_std", PARTICLE_SIZE_REL_STD)
         if isinstance(psd, bool) or not isinstance(psd, int | float) or not 0.0 <= psd <= 1.0:
             raise InputError("config.testing.particle_size_rel_std", psd, "a number in [0, 1]")
@@ -689,12 +772,15 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
     fault = task.payload.get("fault")  # a fault database's history (issue 11)
     applied = fault if fault in (None, "none") else _fault_for_unit(str(fault), unit)
     points = list(cfg.get("monitoring_points", [])) if missions else [None]
+    in_flight_every = round(float(cfg.get("in_flight_step_fh", step)) / step)
     for k, (tk, ss) in enumerate(zip(times, snap_seeds, strict=True)):
         occ = float(np.interp(tk, t_h, phi_h))
         active = fault is not None and fault != "none" and tk >= float(cfg["onset_fh"])
         # a conditions fleet's snapshot spawns its two streams from the step's own seed (as it
         # always has: the same seed gives the same database); a mission fleet's, per point
         for point, ps in zip(points, ss.spawn(len(points)) if missions else [ss], strict=True):
+            if point == "in_flight" and k % in_flight_every:
+                continue  # (its seed was spawned all the same: the other draws stay put)
             s_op, s_sim = ps.spawn(2)
             extra: dict[str, Any] = {}
             mission_kw = None

@@ -8,10 +8,10 @@ differentiated by a Savitzky-Golay filter (noise-robust, Savitzky & Golay 1964),
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from pcm_phm.physics.fluid import FluidLaw
 from pcm_phm.physics.params import PCMParams
@@ -22,12 +22,40 @@ SAVGOL_WINDOW = 51  # samples of the LVDT derivative filter (51 ms at 1 kHz)
 SAVGOL_ORDER = 2
 
 
+@functools.lru_cache(maxsize=8)
+def _savgol_derivative(win: int, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Savitzky-Golay first derivative at unit spacing as linear maps of the samples:
+    (interior kernel, y[i] = kernel @ x[i-h:i+h+1]; left edge matrix, y[:h] = L @ x[:win];
+    right edge matrix, y[-h:] = R @ x[-win:]), h = win // 2. The edges are the derivative of
+    the least-squares polynomial of ``order`` through the ``win`` samples at that end (what
+    ``scipy.signal.savgol_filter(mode="interp")`` does), in coordinates centred on the window
+    for conditioning."""
+    h = win // 2
+    t = np.arange(win, dtype=float) - h
+    vander = np.vander(t, order + 1, increasing=True)  # win x (order + 1)
+    fit = np.linalg.pinv(vander)  # polynomial coefficients from the window's samples
+    powers = np.arange(order + 1)
+    dvander = powers * np.where(powers > 0, t[:, None], 1.0) ** np.maximum(powers - 1, 0)
+    deriv = dvander @ fit  # win x win: the fitted polynomial's derivative at every sample
+    return deriv[h].copy(), deriv[:h].copy(), deriv[h + 1 :].copy()
+
+
 def lvdt_speeds(x_m: np.ndarray, dt_s: float) -> np.ndarray:
-    """Speed [m/s] from LVDT positions [m] sampled every ``dt_s`` [s] (Savitzky-Golay derivative)."""
-    win = min(SAVGOL_WINDOW, (len(x_m) // 2) * 2 - 1)
+    """Speed [m/s] from LVDT positions [m] sampled every ``dt_s`` [s] (Savitzky-Golay derivative,
+    window :data:`SAVGOL_WINDOW`, order :data:`SAVGOL_ORDER`, polynomial fits at the ends; equal
+    to ``scipy.signal.savgol_filter(x_m, win, order, deriv=1, delta=dt_s)`` to round-off, from
+    precomputed linear maps: scipy's per-call edge fits were a fifth of a snapshot's cost)."""
+    x = np.asarray(x_m, dtype=float)
+    win = min(SAVGOL_WINDOW, (len(x) // 2) * 2 - 1)
     if win <= SAVGOL_ORDER:
-        return np.gradient(x_m, dt_s)
-    return np.asarray(savgol_filter(x_m, win, SAVGOL_ORDER, deriv=1, delta=dt_s))
+        return np.gradient(x, dt_s)
+    kernel, left, right = _savgol_derivative(win, SAVGOL_ORDER)
+    h = win // 2
+    y = np.empty_like(x)
+    y[h : len(x) - h] = np.correlate(x, kernel, mode="valid")
+    y[:h] = left @ x[:win]
+    y[len(x) - h :] = right @ x[-win:]
+    return y / dt_s
 
 
 def window_records(

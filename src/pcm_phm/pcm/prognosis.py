@@ -442,6 +442,35 @@ def prognose_history(
     return preds, tracks, kept
 
 
+def _run_histories(
+    jobs: list[tuple[pd.DataFrame, float]],
+    feature: str,
+    model: OcclusionModel,
+    settings: PrognosisSettings,
+    keep_distributions: int,
+    workers: int,
+    bar: Any,
+) -> Any:
+    """Each job's ``prognose_history`` result, in job order, the first ``keep_distributions``
+    non-empty distributions kept (saving them is costly): in ``workers`` processes
+    (:func:`pcm_phm.parallel.fork_map`). Every history draws from its own seed (``seed``,
+    history id), so the results do not depend on ``workers``."""
+    from pcm_phm.parallel import fork_map
+
+    def one(item: tuple[int, tuple[pd.DataFrame, float]]) -> Any:
+        i, (hist, t_det) = item
+        return prognose_history(hist, feature, model, t_det, settings, i < keep_distributions)
+
+    n_kept = 0
+    for i, res in enumerate(fork_map(one, list(enumerate(jobs)), workers)):
+        if i >= keep_distributions and n_kept < keep_distributions:
+            hist, t_det = jobs[i]  # an earlier one had none: this one keeps its own
+            res = prognose_history(hist, feature, model, t_det, settings, True)
+        n_kept += bool(res[2]) and n_kept < keep_distributions
+        yield res
+        bar.update(1)
+
+
 def prognose_database(
     test_features: pd.DataFrame,
     feature: str,
@@ -471,6 +500,7 @@ def prognose_database(
     keep_distributions: int = 1,
     ci_seed: int | None = None,
     progress: bool = False,
+    workers: int = 1,
 ) -> PrognosisResult:
     """Prognose every detected faulty history of a testing database and score it.
 
@@ -536,6 +566,9 @@ def prognose_database(
         Seed of the bootstrap intervals of the metrics (default ``seed``).
     progress : bool
         A progress bar over the faulty histories on stderr (off by default).
+    workers : int
+        Histories prognosed in this many processes (default 1: this one); the results do not
+        depend on it.
 
     Every default above was chosen on the development testing database (the study's
     ``test-db``, or one of its design and size), on the feature-selection database, or from the
@@ -593,24 +626,27 @@ def prognose_database(
         total=groups.ngroups, desc=f"prognose {feature}", unit="history", file=sys.stderr,
         disable=not progress, dynamic_ncols=True,
     )  # fmt: skip
+    jobs: list[tuple[pd.DataFrame, float]] = []  # the detected histories, in id order
     for _, hist in groups:
-        bar.update(1)
         hid = int(hist["history_id"].iloc[0])
         eol = float(hist["eol_fh"].iloc[0])
         (failing if math.isfinite(eol) else censored).append(hid)
         t_det = detections.get(hid)
         if t_det is None or not np.isfinite(float(t_det)):
+            bar.update(1)
             if math.isfinite(eol):
                 undetected.append(hid)
             continue
         if math.isfinite(eol) and float(t_det) >= eol:
             undetected.append(hid)  # alarmed at or after the end of life: too late
-        keep = n_kept < keep_distributions
-        p, tr, dists = prognose_history(hist, feature, occl, float(t_det), settings, keep)
+        jobs.append((hist, float(t_det)))
+    results = _run_histories(jobs, feature, occl, settings, keep_distributions, workers, bar)
+    for (hist, _), (p, tr, dists) in zip(jobs, results, strict=True):
         pred_rows += p
         track_rows += tr
-        if keep and dists:
+        if n_kept < keep_distributions and dists:
             n_kept += 1
+            hid = int(hist["history_id"].iloc[0])
             kept.update({(hid, t): d for t, d in dists.items()})
     columns = [
         "history_id", "time_fh", "rul_true_fh", "rul_mean_fh", "rul_median_fh", "rul_p05_fh",

@@ -227,8 +227,7 @@ def sensor_study(
         Classes run in this many processes (default: the machine's cores, at most the number of
         classes); the results do not depend on it (every class has its own seeds).
     """
-    from concurrent.futures import ProcessPoolExecutor
-
+    from pcm_phm.parallel import fork_map
     from pcm_phm.physics.params import default_params
     from pcm_phm.pipeline import PipelineConfig
 
@@ -238,14 +237,7 @@ def sensor_study(
     config = PipelineConfig(detector=detector, particles=int(particles), seed=int(seed))
     n_workers = min(len(classes), workers if workers is not None else (os.cpu_count() or 1))
     args = (fs_records, fleet_records, tuple(features), hazard, phi_crit, config, critical_spread)
-    if n_workers <= 1:
-        done = [_one_class(a, *args) for a in classes]
-    else:
-        import multiprocessing
-
-        ctx = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-            done = list(pool.map(_one_class, classes, *([a] * len(classes) for a in args)))
+    done = list(fork_map(lambda a: _one_class(a, *args), classes, n_workers))
     rows = [r for class_rows, _ in done for r in class_rows]
     timings = {f"{100 * a:g}%FS": t for a, (_, t) in zip(classes, done, strict=True)}
     base = default_params().sensors.dp_hp_filter.accuracy_fs

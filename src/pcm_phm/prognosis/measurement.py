@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -221,6 +222,14 @@ class CovariateAdjustment:
             ) from None
 
 
+MIN_ADJUSTED_SPAN = 0.5
+"""Least share of a feature's new-to-end change a covariate-adjusted table must keep [-], else
+:meth:`MeasurementModel.fit` falls back to the table without covariates (with a warning). On
+the study's feature-selection databases (conditions or monitor mix) the adjusted tables keep
+0.97-1.00 of it; a quick database of 12 simulations a level, mostly ground runs over 0-90 degC,
+left F_AS 0.00 (its ln-flow terms, fitted on a near-idle condition, extrapolate wildly)."""
+
+
 @dataclass(frozen=True)
 class MeasurementModel:
     """Feature mean and spread versus degradation, tabulated per level (see the module docstring).
@@ -368,7 +377,19 @@ class MeasurementModel:
             y = z
         adj = CovariateAdjustment.fit(y, inv, cov_data, covariate_terms, log_space=lim is not None)
         z_adj = cls._apply(z, adj, cov_data, lim, plain.increasing)
-        return cls._fit_table(d, z_adj, feature, g, limit=lim, covariates=adj)
+        # the adjusted table keeps the raw records' direction (an adjustment that flipped it,
+        # e.g. on a few records far from the reference condition, must not reverse the feature)
+        model = cls._fit_table(d, z_adj, feature, g, lim, adj, plain.increasing)
+        span, span_plain = np.ptp(model.mean), np.ptp(plain.mean)
+        if not span >= MIN_ADJUSTED_SPAN * span_plain:
+            warnings.warn(
+                f"measurement model of {feature}: the covariate adjustment leaves "
+                f"{span / span_plain if span_plain else 0.0:.2f} of the table's new-to-end "
+                f"change ({d.size} records); fitted without covariates",
+                stacklevel=2,
+            )
+            return plain
+        return model
 
     @classmethod
     def _fit_table(
@@ -379,6 +400,7 @@ class MeasurementModel:
         g: Any,
         limit: float | None | str = "fit",
         covariates: CovariateAdjustment | None = None,
+        increasing: bool | None = None,
     ) -> MeasurementModel:
         levels, inv, counts = np.unique(d, return_inverse=True, return_counts=True)
         if levels.size < 2:
@@ -392,8 +414,9 @@ class MeasurementModel:
             1e-12 * scale, 1e-3 * float(np.median(std[std > 0])) if np.any(std > 0) else 1e-12
         )
         std = np.maximum(std, floor)
-        slope = np.polyfit(levels, means, 1, w=np.sqrt(counts))[0]
-        mono = isotonic(means, counts.astype(float), increasing=bool(slope >= 0))
+        if increasing is None:  # the direction from the data (a weighted straight line)
+            increasing = bool(np.polyfit(levels, means, 1, w=np.sqrt(counts))[0] >= 0)
+        mono = isotonic(means, counts.astype(float), increasing=increasing)
         rho = 1.0
         if g is not None:
             rho = _intraclass_correlation(inv, g, z)

@@ -289,15 +289,20 @@ def _evaluate(
     failure_dp_pa: float,
     config: AssessConfig,
     prior_options: Mapping[str, Any] | None = None,
+    workers: int = 1,
 ) -> list[dict[str, Any]]:
+    from pcm_phm.parallel import fork_map
+
     prior = learn_prior(train, failure_dp_pa, config, **(prior_options or {}))
     horizon = config.horizon_factor * float(prior.lives.max())
-    out = []
-    for k, run in enumerate(test):
-        cfg = replace(config, seed=config.seed + k)
-        res = assess_run(run, failure_dp_pa, prior, cfg, keep_distributions=True)
-        out.append(score_run(run, res, failure_dp_pa, horizon, prior))
-    return out
+
+    def one(item: tuple[int, RecordedRun]) -> dict[str, Any]:
+        k, run = item  # each run its own seed: the same result in any number of workers
+        res = assess_run(run, failure_dp_pa, prior, replace(config, seed=config.seed + k),
+                         keep_distributions=True)  # fmt: skip
+        return score_run(run, res, failure_dp_pa, horizon, prior)
+
+    return list(fork_map(one, list(enumerate(test)), workers))
 
 
 def validate_phme20(
@@ -309,6 +314,7 @@ def validate_phme20(
     progress: bool = False,
     prior_options: Mapping[str, Any] | None = None,
     validation: bool = True,
+    workers: int = 1,
 ) -> dict[str, Any]:
     """Train on the PHME20 training runs, assess the validation runs (and leave-one-condition-out
     on training when ``loco``); returns a JSON-ready dict with ``method``/``baseline`` summaries
@@ -317,7 +323,8 @@ def validate_phme20(
     ``validation_samples`` / ``training_samples`` restrict the runs by sample number (for quick
     checks); ``validation=False`` leaves the held-out runs unread (setting searches, tests);
     ``prior_options`` go to :func:`~pcm_phm.records.hi_model.fit_hi_prior`; ``config`` defaults to :data:`VALIDATION_PARTICLES` particles and a prediction
-    every 2 s.
+    every 2 s. The runs are assessed in ``workers`` processes (each run has its own seed: the
+    result does not depend on it).
     """
     config = config or AssessConfig(n_particles=VALIDATION_PARTICLES, predict_every=2.0)
     data = load_phme20(find_data_dir(data_dir))
@@ -345,7 +352,11 @@ def validate_phme20(
         "mean_life_name": "mean life of the training runs",
         "similarity_name": "Bayesian similarity: training templates at a constant speed",
     }
-    val_runs = _evaluate(valid, train, fail, config, prior_options) if valid and validation else []
+    val_runs = (
+        _evaluate(valid, train, fail, config, prior_options, workers)
+        if valid and validation
+        else []
+    )
     for r in val_runs:
         r["split"] = "validation"
     if progress:
@@ -360,7 +371,7 @@ def validate_phme20(
             rest = [r for r in train if r.meta["condition"] != cond]
             if not rest:
                 continue
-            runs = _evaluate(test, rest, fail, config, prior_options)
+            runs = _evaluate(test, rest, fail, config, prior_options, workers)
             for r in runs:
                 r["split"] = f"loco:{cond}"
             loco_runs.extend(runs)

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from pcm_phm.scenarios.conditions import Condition, default_conditions
@@ -146,10 +147,27 @@ def run_lti(
     nx = phi.shape[0]
     x = _sqrt_psd(stationary_covariance(phi, q)) @ rng.standard_normal(nx) if x0 is None else x0
     e = rng.standard_normal((n, nx)) @ _sqrt_psd(q).T
+    return _lti_recursion(np.ascontiguousarray(phi), np.asarray(x, dtype=np.float64), e)
+
+
+@njit(cache=True)
+def _lti_recursion(
+    phi: NDArray[np.float64], x0: NDArray[np.float64], e: NDArray[np.float64]
+) -> NDArray[np.float64]:  # pragma: no cover - compiled
+    """out[0] = x0, out[k+1] = Φ out[k] + e[k] (compiled: a snapshot's 200-Hz grid of a
+    21-state system took 4 ms a call in a Python loop)."""
+    n, nx = e.shape
     out = np.empty((n, nx))
+    x = x0.copy()
     for k in range(n):
         out[k] = x
-        x = phi @ x + e[k]
+        y = e[k].copy()
+        for i in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += phi[i, j] * x[j]
+            y[i] += acc
+        x = y
     return out
 
 

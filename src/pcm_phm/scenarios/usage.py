@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -50,6 +51,7 @@ from pcm_phm.scenarios.missions import (
     FlightPhase,
     Mission,
     MissionLibrary,
+    Phase,
     Repeat,
     UnitUsage,
     draw_flight,
@@ -124,19 +126,21 @@ def phase_rate_table(
     """(mission, phase) -> debris the HP filter captures per hour of that phase [m^3/h], for
     every phase of the missions the unit flies (share > 0): the mean over ``snapshots``
     simulated snapshots of ``duration_s`` (new filter, the phase's condition at its mean oil
-    temperature, the unit's pilot and environment intensities)."""
+    temperature, the unit's pilot and environment intensities). Phases of the same dynamics
+    (:func:`phase_dynamics`: a ground run, take-off or shutdown flown alike in several
+    missions) share their snapshots: 29 simulated for the library's 38 phases."""
     from pcm_phm.simulation import simulate
 
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    keys = [
-        (m, p)
-        for m in sorted(usage.mission_mix)
-        if usage.mission_mix[m] > 0
-        for p in sorted(library.mission(m).phases)
-    ]
-    kids = seq.spawn(len(keys) * snapshots)
+    groups: dict[tuple[Any, ...], list[tuple[str, str]]] = {}
+    for m in sorted(usage.mission_mix):
+        if usage.mission_mix[m] > 0:
+            for p in sorted(library.mission(m).phases):
+                groups.setdefault(phase_dynamics(library.mission(m).phases[p]), []).append((m, p))
+    kids = seq.spawn(len(groups) * snapshots)
     out: dict[tuple[str, str], float] = {}
-    for j, (m, p) in enumerate(keys):
+    for j, keys in enumerate(groups.values()):
+        m, p = keys[0]
         cond = conditions[library.mission(m).phases[p].condition]
         rates = [
             simulated_debris_rate(
@@ -149,8 +153,17 @@ def phase_rate_table(
             )
             for r in range(snapshots)
         ]  # fmt: skip
-        out[(m, p)] = float(np.mean(rates))
+        out.update(dict.fromkeys(keys, float(np.mean(rates))))
     return out
+
+
+def phase_dynamics(phase: Phase) -> tuple[Any, ...]:
+    """What a phase's simulated motion depends on (all but its name and durations): its
+    condition, airspeed, altitude, pilot bandwidth and scale, and trim."""
+    return (
+        phase.condition, phase.airspeed_m_s, phase.altitude_m, phase.pilot_bandwidth_hz,
+        phase.pilot_scale, tuple(phase.trim_m),
+    )  # fmt: skip
 
 
 def _expected_phase_seconds(mission: Mission) -> dict[str, float]:
@@ -264,6 +277,35 @@ def monitoring_instant(
     time since the flight's start [s]."""
     fp = monitoring_phase(log, flight, point, rng)
     return fp, fp.start_s + fp.duration_s * float(rng.random())
+
+
+def monitoring_condition_shares(
+    library: MissionLibrary, conditions: list[str], points: list[str], in_flight_every: int = 1
+) -> dict[str, float]:
+    """Condition -> share of a mission fleet's monitoring snapshots [-], over ``conditions``:
+    a ground run (:data:`GROUND_CONDITION`) per step for ``"ground_run"``, and for
+    ``"in_flight"`` one every ``in_flight_every`` steps at an airborne instant of the flight in
+    progress (the flight a mission with probability its flight share times its expected
+    length; its airborne phases in proportion to their expected times). The mix a
+    feature-selection database must have to describe the records such a monitor takes."""
+    shares = dict.fromkeys(conditions, 0.0)
+    weight = {"ground_run": 1.0, "in_flight": 1.0 / in_flight_every}
+    if "ground_run" in points:
+        shares[GROUND_CONDITION] += weight["ground_run"]
+    if "in_flight" in points:
+        mix = library.fleet.mission_mix
+        flights = {m: mix[m] * sum(_expected_phase_seconds(library.mission(m)).values())
+                   for m in mix if mix[m] > 0}  # fmt: skip
+        total = sum(flights.values())
+        for m, w in flights.items():
+            mission = library.mission(m)
+            air = {p: t for p, t in _expected_phase_seconds(mission).items()
+                   if mission.phases[p].condition != GROUND_CONDITION}  # fmt: skip
+            for p, t in air.items():
+                c = mission.phases[p].condition
+                shares[c] += weight["in_flight"] * w / total * t / sum(air.values())
+    norm = sum(shares.values())
+    return {c: v / norm for c, v in shares.items()}
 
 
 def monitoring_phase(
