@@ -321,17 +321,26 @@ def history_measurements(
 ) -> HistoryMeasurements:
     """Group one history's finite ``feature`` records by ``time_fh``, with their ``input_columns``
     (the model's inputs) and the true degradation (kept for scoring, never given to the filter)."""
-    h = history[np.isfinite(history[feature].to_numpy(dtype=float))].sort_values("time_fh")
     hid = int(history["history_id"].iloc[0])
     eol = float(history["eol_fh"].iloc[0])
-    grouped = h.groupby("time_fh", sort=True)
-    times = np.array(list(grouped.groups.keys()), dtype=float)
-    records = [g[feature].to_numpy(dtype=float) for _, g in grouped]
+    z = history[feature].to_numpy(dtype=float)
+    keep = np.isfinite(z)
+    t = history["time_fh"].to_numpy(dtype=float)[keep]
+    order = np.argsort(t, kind="quicksort")  # the order pandas' sort_values gives the records
+    t = t[order]
+    times, starts = np.unique(t, return_index=True)
+    cuts = starts[1:]
+
+    def column(name: str) -> list[np.ndarray]:
+        return np.split(history[name].to_numpy(dtype=float)[keep][order], cuts)
+
+    records = column(feature) if t.size else []
     cols = list(input_columns)
+    per_col = {c: column(c) for c in cols} if t.size else {}
     inputs: list[dict[str, np.ndarray] | None] = [
-        {c: g[c].to_numpy(dtype=float) for c in cols} if cols else None for _, g in grouped
+        {c: per_col[c][i] for c in cols} if cols else None for i in range(times.size)
     ]
-    d_true = grouped["degradation"].mean().to_numpy(dtype=float) if len(h) else np.zeros(0)
+    d_true = np.array([float(np.mean(g)) for g in column("degradation")]) if t.size else np.zeros(0)
     return HistoryMeasurements(hid, eol, times, records, inputs, d_true)
 
 
