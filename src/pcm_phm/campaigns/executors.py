@@ -92,11 +92,9 @@ class BuildError(RuntimeError):
 def run_chunk(plan: PlanLike, start: int, stop: int) -> pd.DataFrame:
     """Run tasks ``[start, stop)`` of ``plan`` in task order and concatenate their records.
 
-    The BLAS runs single-threaded meanwhile: every executor runs one chunk per core, and
-    OpenBLAS's own threads (busy-waiting between the small matrix products of a mission
-    snapshot) halved the throughput of two workers on two cores (measured: 4 mission histories
-    on 2 workers, 20.7 s against 11.5 s single-threaded). The records are then also the same
-    whichever executor builds them."""
+    The BLAS runs single-threaded meanwhile, as in :mod:`pcm_phm.parallel` (one chunk per core;
+    OpenBLAS's busy-waiting threads halved two workers' throughput), so the records are also the
+    same whichever executor builds them."""
     with threadpool_limits(limits=1):
         return _run_chunk(plan, start, stop)
 

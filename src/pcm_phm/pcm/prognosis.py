@@ -39,6 +39,7 @@ from tqdm import tqdm
 from pcm_phm.errors import InputError
 from pcm_phm.evaluation.scoring import score_prediction, summarise
 from pcm_phm.io import atomic_path, write_json_atomic
+from pcm_phm.parallel import fork_map
 from pcm_phm.prognosis import (
     HazardZone,
     InnovationNoiseTuner,
@@ -451,35 +452,6 @@ def prognose_history(
     return preds, tracks, kept
 
 
-def _run_histories(
-    jobs: list[tuple[pd.DataFrame, float]],
-    feature: str,
-    model: OcclusionModel,
-    settings: PrognosisSettings,
-    keep_distributions: int,
-    workers: int,
-    bar: Any,
-) -> Any:
-    """Each job's ``prognose_history`` result, in job order, the first ``keep_distributions``
-    non-empty distributions kept (saving them is costly): in ``workers`` processes
-    (:func:`pcm_phm.parallel.fork_map`). Every history draws from its own seed (``seed``,
-    history id), so the results do not depend on ``workers``."""
-    from pcm_phm.parallel import fork_map
-
-    def one(item: tuple[int, tuple[pd.DataFrame, float]]) -> Any:
-        i, (hist, t_det) = item
-        return prognose_history(hist, feature, model, t_det, settings, i < keep_distributions)
-
-    n_kept = 0
-    for i, res in enumerate(fork_map(one, list(enumerate(jobs)), workers)):
-        if i >= keep_distributions and n_kept < keep_distributions:
-            hist, t_det = jobs[i]  # an earlier one had none: this one keeps its own
-            res = prognose_history(hist, feature, model, t_det, settings, True)
-        n_kept += bool(res[2]) and n_kept < keep_distributions
-        yield res
-        bar.update(1)
-
-
 def prognose_database(
     test_features: pd.DataFrame,
     feature: str,
@@ -649,9 +621,19 @@ def prognose_database(
         if math.isfinite(eol) and float(t_det) >= eol:
             undetected.append(hid)  # alarmed at or after the end of life: too late
         jobs.append((hist, float(t_det)))
-    results = _run_histories(jobs, feature, occl, settings, keep_distributions, workers, bar)
-    for (hist, _), (p, tr, dists) in zip(jobs, results, strict=True):
-        pred_rows += p
+
+    def one(item: tuple[int, tuple[pd.DataFrame, float]]) -> Any:
+        i, (hist, t_det) = item  # the first ones keep their distributions (costly to save)
+        return prognose_history(hist, feature, occl, t_det, settings, i < keep_distributions)
+
+    # in ``workers`` processes; each history draws from its own seed (seed, history id), so the
+    # results do not depend on ``workers``
+    results = fork_map(one, list(enumerate(jobs)), workers)
+    for i, ((hist, t_det), (p, tr, dists)) in enumerate(zip(jobs, results, strict=True)):
+        bar.update(1)
+        if i >= keep_distributions and n_kept < keep_distributions:  # an earlier one had none:
+            p, tr, dists = prognose_history(hist, feature, occl, t_det, settings, True)  # this
+        pred_rows += p  # one keeps its own, as the serial loop did
         track_rows += tr
         if n_kept < keep_distributions and dists:
             n_kept += 1
