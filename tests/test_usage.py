@@ -243,3 +243,36 @@ def test_the_monitors_condition_mix_is_what_its_snapshots_see() -> None:
     ]
     for c in names:  # binomial standard error <= 0.0065 at 6000 draws
         assert np.mean([s == c for s in seen]) == pytest.approx(air[c], abs=0.025), c
+
+
+def test_a_flight_log_stops_once_its_history_has_all_it_reads() -> None:
+    """A unit's log ends soon after its debris reaches the hazard band's top (``_flight_stop``),
+    not at ``max_fh``: its flights are the first flights of the log flown to ``max_fh``, its
+    end of life the same, and it reaches past the history's last snapshot."""
+    import math
+
+    from pcm_phm.campaigns.plans import _unit, mission_trajectory
+
+    cfg = {"testing": {"usage": "missions", "duration_s": 0.2, "step_fh": 50.0}}
+    plan = make_testing_plan(1, 0, seed=6, config=cfg)
+    unit, _, phi_crit, streams = _unit(plan, 0)
+    _, short, phi_s, eol_s, _ = mission_trajectory(
+        plan, unit, np.random.default_rng(streams[3]), phi_crit
+    )
+    _, full, phi_f, eol_f, _ = mission_trajectory(
+        plan, unit, np.random.default_rng(streams[3]), phi_crit, min_fh=math.inf
+    )
+    n = len(short.start_fh)
+    assert full.end_fh[-1] >= plan.config["max_fh"] > 2.0 * short.end_fh[-1]
+    assert short.mission == full.mission[:n] and short.phases == full.phases[:n]
+    np.testing.assert_array_equal(short.ambient_c, full.ambient_c[:n])
+    np.testing.assert_array_equal(phi_s, phi_f[: len(phi_s)])
+    assert math.isfinite(eol_s) and eol_s == eol_f
+    hazard_hi = max(plan.extra_manifest["hazard_phi"][1], phi_crit)
+    t_hazard = short.knots_fh[np.nonzero(phi_s > hazard_hi)[0][0]]
+    last_snapshot = math.ceil((t_hazard + plan.config["extra_fh_after_hazard"]) / 50.0) * 50.0
+    assert short.end_fh[-1] > last_snapshot
+    # a stop rule on the hours alone: the log ends with the first flight past them
+    usage = UnitUsage(dict(LIB.fleet.mission_mix), 1.0, 1.0)
+    few = fly(usage, LIB, _rates(), 500.0, np.random.default_rng(8), stop=lambda t, v: t >= 50.0)
+    assert few.end_fh[-1] >= 50.0 > few.end_fh[-2]

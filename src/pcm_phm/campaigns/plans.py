@@ -24,6 +24,7 @@ import functools
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from typing import Any
@@ -42,6 +43,7 @@ from pcm_phm.scenarios.debris import (
     DebrisModel,
     calibrate_wear_coefficient,
     captured_debris_rate,
+    debris_for_occlusion,
     occlusion_from_debris,
     simulated_rate_table,
 )
@@ -490,7 +492,6 @@ def _mission_wear_coefficient(phi_crit: float) -> float:
     environment intensities 1) flying the fleet's nominal mission mix reaches ``phi_crit`` at
     the debris model's ``target_eol_fh``: its phases' simulated rates at k = 1
     (:data:`NOMINAL_PHASE_SNAPSHOTS` snapshots each, seed :data:`NOMINAL_RATE_SEED`)."""
-    from pcm_phm.scenarios.debris import debris_for_occlusion
     from pcm_phm.scenarios.missions import UnitUsage, default_missions
     from pcm_phm.scenarios.usage import nominal_mission_rate, phase_rate_table
 
@@ -637,13 +638,15 @@ def history_trajectory(
 
 
 def mission_trajectory(
-    plan: Plan, unit: PCMParams, rng: np.random.Generator, phi_crit: float
+    plan: Plan, unit: PCMParams, rng: np.random.Generator, phi_crit: float, min_fh: float = 0.0
 ) -> tuple[Any, Any, np.ndarray, float, float]:
     """A mission fleet's unit (``[testing] usage = "missions"``): (its usage, its
-    :class:`~pcm_phm.scenarios.usage.FlightLog` over ``max_fh``, the occlusion at the log's
-    knots, its end of life [h], the first time the occlusion reaches ``phi_crit`` (NaN if
-    never), and its debris' mean particle diameter [m]: the debris model's, times a lognormal
-    unit factor of spread ``[testing] particle_size_rel_std``)."""
+    :class:`~pcm_phm.scenarios.usage.FlightLog`, the occlusion at the log's knots, its end of
+    life [h], the first time the occlusion reaches ``phi_crit`` (NaN if never), and its
+    debris' mean particle diameter [m]: the debris model's, times a lognormal unit factor of
+    spread ``[testing] particle_size_rel_std``). The log runs to ``max_fh`` or, sooner, as far
+    as the unit's history reads it (:func:`_flight_stop`, at least ``min_fh``): the same
+    flights, so the same history, at a fraction of the draws."""
     from pcm_phm.scenarios.missions import default_missions, draw_usage
     from pcm_phm.scenarios.usage import ThermalModel, fly, phase_rate_table
 
@@ -660,8 +663,12 @@ def mission_trajectory(
         float(plan.config.get("particle_size_rel_std", 0.0)) * rng.standard_normal()
     )
     thermal = ThermalModel() if plan.config.get("climate", True) else None
-    log = fly(usage, lib, rates, float(plan.config["max_fh"]), rng, unc.speed_rel_std, thermal)
-    phi = occlusion_from_debris(log.wear_m3, unit, replace(debris, particle_diameter_m=d_unit))
+    debris_unit = replace(debris, particle_diameter_m=d_unit)
+    stop = _flight_stop(plan, unit, debris_unit, phi_crit, min_fh)
+    log = fly(
+        usage, lib, rates, float(plan.config["max_fh"]), rng, unc.speed_rel_std, thermal, stop
+    )
+    phi = occlusion_from_debris(log.wear_m3, unit, debris_unit)
     t = log.knots_fh
     above = np.nonzero(phi >= phi_crit)[0]
     eol = math.nan
@@ -669,6 +676,36 @@ def mission_trajectory(
         j = int(above[0])
         eol = float(t[j - 1] + (phi_crit - phi[j - 1]) / (phi[j] - phi[j - 1]) * (t[j] - t[j - 1]))
     return usage, log, phi, eol, d_unit
+
+
+def _flight_stop(
+    plan: Plan, unit: PCMParams, debris: DebrisModel, phi_crit: float, min_fh: float
+) -> Callable[[float, float], bool]:
+    """When a unit's flight log holds all its history task reads (:func:`fly`'s ``stop``): at
+    least ``min_fh`` flown, and ``extra_fh_after_hazard`` plus two steps past the flight in which
+    the captured debris reaches the occlusion that ends a failing history (the hazard band's
+    top, or ``phi_crit`` above it). Its snapshots, flights and end of life are then those of
+    the log flown to ``max_fh`` (tests/test_usage.py); the log before cost 10 % of a history's
+    time drawing ~3000 flights where ~1500 are read."""
+    cfg = plan.config
+    hazard_hi = max(float(plan.extra_manifest["hazard_phi"][1]), phi_crit)
+    v_end = debris_for_occlusion(hazard_hi, unit, debris) * (1.0 - 1e-9)  # (round-off margin)
+    after_fh = float(cfg.get("extra_fh_after_hazard", 0.0)) + 2.0 * float(cfg["step_fh"])
+    reached_fh = [math.inf]
+
+    def stop(t_fh: float, wear_m3: float) -> bool:
+        if wear_m3 >= v_end and reached_fh[0] == math.inf:
+            reached_fh[0] = t_fh
+        return t_fh >= min_fh and t_fh >= reached_fh[0] + after_fh
+
+    return stop
+
+
+def _healthy_end_fh(cfg: dict[str, Any], debris: DebrisModel) -> float:
+    """A healthy history's last hour [h]: ``max_fh``, 1.3 design lives or ``healthy_max_fh``,
+    the least."""
+    t_end = min(float(cfg["max_fh"]), 1.3 * debris.target_eol_fh)
+    return min(t_end, float(cfg.get("healthy_max_fh", t_end)))
 
 
 def unit_critical_occlusion(unit: PCMParams, fluid: FluidLaw) -> float:
@@ -694,13 +731,19 @@ def _unit(
 
 
 def _trajectory(
-    plan: Plan, unit_index: int, unit: PCMParams, s_traj: np.random.SeedSequence, phi_crit: float
+    plan: Plan,
+    unit_index: int,
+    unit: PCMParams,
+    s_traj: np.random.SeedSequence,
+    phi_crit: float,
+    min_fh: float = 0.0,
 ) -> tuple[Any, np.ndarray, np.ndarray, list[str], float, float]:
     """A unit's degradation path: (its mission usage or None, knot times [h], occlusion at
-    them, condition per hour (a conditions fleet's), end of life [h], particle diameter [m])."""
+    them, condition per hour (a conditions fleet's), end of life [h], particle diameter [m]);
+    a mission log covers at least ``min_fh``."""
     rng = np.random.default_rng(s_traj)
     if plan.config.get("usage", "conditions") == "missions":
-        usage, log, phi, eol, d_unit = mission_trajectory(plan, unit, rng, phi_crit)
+        usage, log, phi, eol, d_unit = mission_trajectory(plan, unit, rng, phi_crit, min_fh)
         return (usage, log), log.knots_fh, phi, [], eol, d_unit
     t_h, phi_h, cond_h, eol = history_trajectory(plan, unit_index, unit, rng, phi_crit)
     return None, t_h, phi_h, cond_h, eol, _context()[3].particle_diameter_m
@@ -742,7 +785,11 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
             ("t_oil_c", sp.oil_temperature),
         )
     }
-    flown, t_h, phi_h, cond_h, eol, d_unit = _trajectory(plan, hid, unit, s_traj, phi_crit)
+    step = float(cfg["step_fh"])
+    healthy_end_fh = _healthy_end_fh(cfg, debris)
+    flown, t_h, phi_h, cond_h, eol, d_unit = _trajectory(
+        plan, hid, unit, s_traj, phi_crit, healthy_end_fh + 2.0 * step if healthy else 0.0
+    )
     missions = flown is not None
     if missions:
         from pcm_phm.scenarios.usage import ThermalModel, monitoring_instant
@@ -750,12 +797,10 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
         usage, log = flown
         thermal = ThermalModel()
     hazard_hi = max(float(plan.extra_manifest["hazard_phi"][1]), phi_crit)
-    step = float(cfg["step_fh"])
     if healthy:
         phi_h = np.zeros_like(phi_h)
         eol = math.nan
-        t_end = min(float(cfg["max_fh"]), 1.3 * debris.target_eol_fh)
-        t_end = min(t_end, float(cfg.get("healthy_max_fh", t_end)))
+        t_end = healthy_end_fh
     else:
         past = np.nonzero(phi_h > hazard_hi)[0]
         t_end = (

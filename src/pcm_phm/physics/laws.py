@@ -49,7 +49,9 @@ def orifice_kernel(dp: float, area: float, rho: float, nu: float, dh: float, cd_
     u = math.sqrt(2.0 * adp / rho)
     kappa = 2.0 * dh / (nu * lambda_c)
     z = kappa * u
-    th = math.tanh(z)
+    # tanh(z) rounds to exactly 1.0 for z >= 22 (2 e^-2z < 2^-53 from z = 18.4; libm's own
+    # cut-off is 22): a turbulent orifice skips the call and gets the same bits
+    th = 1.0 if z >= 22.0 else math.tanh(z)
     q = cd_max * area * u * th
     tz = 1.0 - z * z / 3.0 if z < 1e-4 else th / z
     dq = cd_max * area * kappa / rho * (tz + 1.0 - th * th)
@@ -76,8 +78,9 @@ def friction_factor_kernel(re: float) -> tuple[float, float]:
     f_lam = 64.0 / re
     f_tur = 0.3164 * re ** -0.25
     s = (re - RE_TRANSITION) / RE_WIDTH
-    w = 0.5 * (1.0 + math.tanh(s))
-    dw = 0.5 * (1.0 - math.tanh(s) ** 2) / RE_WIDTH
+    th = math.tanh(s)
+    w = 0.5 * (1.0 + th)
+    dw = 0.5 * (1.0 - th**2) / RE_WIDTH
     f = (1.0 - w) * f_lam + w * f_tur
     re_df = -(1.0 - w) * f_lam - 0.25 * w * f_tur + (f_tur - f_lam) * dw * re
     return f, re_df

@@ -39,6 +39,7 @@ share the unit and its flights, and the testing plan simulates the snapshots.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -239,12 +240,17 @@ def fly(
     rng: np.random.Generator,
     activity_rel_std: float = 0.0,
     thermal: ThermalModel | None = None,
+    stop: Callable[[float, float], bool] | None = None,
 ) -> FlightLog:
     """Flights back to back until ``max_fh`` operating hours: each a mission of the unit's mix
     (:meth:`UnitUsage.draw_mission`), its phases drawn (:func:`draw_flight`); its wear the
     phases' ``rates`` [m^3/h] times their durations, times one activity factor per flight,
     ``max(0, 1 + activity_rel_std N(0, 1))``; with a ``thermal`` model, the unit's base
-    climate is drawn first and each flight's ambient temperature after its phases."""
+    climate is drawn first and each flight's ambient temperature after its phases.
+
+    ``stop(t_fh, wear_m3)``, asked after each flight with the hours and the captured debris
+    so far, ends the log early when it returns true: the flights flown are those of the
+    full log (each flight's draws come after the previous flight's), only fewer."""
     starts, ends, names, flights, ambient, activity = [], [], [], [], [], []
     base_c = thermal.draw_base_c(rng) if thermal is not None else math.nan
     knots, wear = [0.0], [0.0]
@@ -264,6 +270,8 @@ def fly(
         ends.append(t_h)
         names.append(name)
         flights.append(phases)
+        if stop is not None and stop(t_h, v):
+            break
     return FlightLog(
         np.array(starts), np.array(ends), tuple(names), tuple(flights), np.array(ambient),
         np.array(activity), np.array(knots), np.array(wear),
