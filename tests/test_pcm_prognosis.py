@@ -242,6 +242,39 @@ def test_covariates_adjust_testing_records() -> None:
         prognose_database(df.drop(columns="c"), "F", mm, det)
 
 
+def test_history_inputs_carry_the_per_time_condition_shifts() -> None:
+    """history_measurements with the adjustment: the same times, records and inputs as without
+    it, each time's inputs carrying the shifts one call per time gives (computed in one call
+    over the history: each record's own covariates only)."""
+    from pcm_phm.pcm import history_measurements
+
+    rng = np.random.default_rng(3)
+    lev = np.repeat(np.linspace(0, 1.5, 16), 60)
+    c = rng.normal(0.0, 1.0, lev.size)
+    z_fs = 1 + 2 * lev + 0.5 * c + 0.1 * rng.standard_normal(lev.size)
+    terms = (("linear", "c"), ("log", "q"))
+    cov = {"c": c, "q": np.exp(rng.normal(0.0, 0.3, lev.size))}
+    mm = MeasurementModel.fit(lev, z_fs, "F", covariates=cov, covariate_terms=terms)
+    adj = mm.covariates
+    assert adj is not None
+    df = database(1, seed=6)
+    df = df.loc[df["history_id"] == 0].sample(frac=1.0, random_state=0)  # rows out of order
+    df["c"] = rng.normal(0.0, 1.0, len(df))
+    df["q"] = np.where(rng.random(len(df)) < 0.05, -1.0, 1.0)  # a few not under the log
+    df.loc[df.index[:7], "F"] = np.nan
+    plain = history_measurements(df, "F", ("c", "q"))
+    fast = history_measurements(df, "F", ("c", "q"), adj)
+    np.testing.assert_array_equal(fast.times, plain.times)
+    assert len(fast.inputs) == len(plain.inputs) == plain.times.size
+    for za, zb, ua, ub in zip(fast.records, plain.records, fast.inputs, plain.inputs, strict=True):
+        assert ua is not None and ub is not None and set(ua) == set(ub) == {"c", "q"}
+        np.testing.assert_array_equal(za, zb)
+        for col in ub:
+            np.testing.assert_array_equal(ua[col], ub[col])
+        np.testing.assert_array_equal(adj.shift(ua), adj.shift(dict(ub)))
+        np.testing.assert_array_equal(mm.adjust(za, ua), mm.adjust(zb, ub))
+
+
 def test_kept_projections_are_in_degradation_units(result) -> None:  # type: ignore[no-untyped-def]
     """The figures' projections: state 0 of the kept quantiles is the degradation d, which starts
     near the filter's estimate at the prediction time and grows (concave clogging law)."""

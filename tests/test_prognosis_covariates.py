@@ -120,3 +120,35 @@ def test_an_adjustment_that_flattens_the_table_falls_back_to_the_plain_one() -> 
         else:
             assert not caught and m.covariates is not None
             assert np.ptp(m.mean) >= MIN_ADJUSTED_SPAN * np.ptp(plain.mean)
+
+
+def test_record_conditions_carry_the_per_time_shifts() -> None:
+    """RecordConditions.split computes every record's shift in one call: the same numbers as one
+    call per time on plain mappings, and the model's likelihood, output and adjustment read them
+    unchanged (bit for bit); an adjustment that did not make them recomputes its own."""
+    from pcm_phm.prognosis import KernelRandom, RecordConditions
+
+    df = _records(np.random.default_rng(5), 40)
+    mm = MeasurementModel.fit(df["d"], df["z"], "F", covariates=df, covariate_terms=TERMS)
+    adj = mm.covariates
+    assert adj is not None
+    m = OcclusionModel(mm, HazardZone(0.9, 1.1), unit_bias_std=0.5, offset_bias_std=0.3)
+    x = m.initial(50, KernelRandom(0))
+    cuts = np.array([3, 4, 9, 17, 30])  # times of 3, 1, 5, 8, 13 and the rest of the records
+    cols = {c: df[c].to_numpy() for c in m.inputs}
+    parts = RecordConditions.split(cols, adj, cuts)
+    z_parts = np.split(df["z"].to_numpy(), cuts)
+    assert len(parts) == cuts.size + 1
+    for k, u in enumerate(parts):
+        plain = {c: np.split(v, cuts)[k] for c, v in cols.items()}  # the old per-time inputs
+        assert dict(u.items()).keys() == plain.keys() and len(u) == len(plain)
+        np.testing.assert_array_equal(u["q_m3s"], plain["q_m3s"])
+        np.testing.assert_array_equal(adj.shift(u), adj.shift(plain))
+        z = z_parts[k]
+        np.testing.assert_array_equal(mm.adjust(z, u), mm.adjust(z, plain))
+        np.testing.assert_array_equal(m.log_likelihood(x, z, u), m.log_likelihood(x, z, plain))
+        for a, b in zip(m.output(x, u, z.size), m.output(x, plain, z.size), strict=True):
+            np.testing.assert_array_equal(a, b)
+    other = CovariateAdjustment(adj.terms, 2.0 * adj.coefficients, adj.centres)
+    np.testing.assert_array_equal(other.shift(parts[0]), other.shift(dict(parts[0].items())))
+    assert not parts[0].shift.flags.writeable

@@ -17,6 +17,7 @@ from pcm_phm.prognosis import (
     ParticleFilter,
     RULDistribution,
     get_resampler,
+    weighted_quantile,
 )
 from pcm_phm.prognosis.filter import log_normalise
 
@@ -241,3 +242,30 @@ def test_rul_distribution_statistics_hand_case() -> None:
     assert e.mean == pytest.approx(2.5) and e.std == pytest.approx(np.sqrt(0.75))
     with pytest.raises(InputError):
         e.percentile(120)
+
+
+def test_column_quantiles_and_cached_sort_equal_the_one_at_a_time_ones() -> None:
+    """weighted_quantile_columns (one sort for all columns) and RULDistribution's cached sort
+    give the numbers of weighted_quantile on each column, ties and unequal weights included."""
+    from pcm_phm.prognosis.rul import weighted_quantile_columns
+
+    rng = np.random.default_rng(0)
+    v = np.round(rng.random((301, 3, 4)), 2)  # many ties
+    v[:, 0, 3] = 0.5  # one constant column
+    w = rng.random(301)
+    p = np.array([0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0])
+    q = weighted_quantile_columns(v, w, p)
+    assert q.shape == (p.size, 3, 4)
+    for i in range(3):
+        for j in range(4):
+            np.testing.assert_array_equal(q[:, i, j], weighted_quantile(v[:, i, j], w, p))
+    toe = np.where(rng.random(301) < 0.1, np.inf, np.round(100.0 * rng.random(301)))
+    d = RULDistribution(5.0, toe, w)
+    pct = 100.0 * p
+    np.testing.assert_array_equal(d.percentile(pct), weighted_quantile(d.samples, d.weights, p))
+    assert d.median == weighted_quantile(d.samples, d.weights, 0.5)
+    r = np.array([-1.0, 0.0, 10.0, 50.0, 94.0, 1e9])
+    order = np.argsort(d.samples, kind="stable")
+    cw = np.cumsum(d.weights[order])
+    k = np.searchsorted(d.samples[order], r, side="right")
+    np.testing.assert_array_equal(d.cdf(r), np.where(k > 0, cw[np.maximum(k - 1, 0)], 0.0))

@@ -131,6 +131,20 @@ def test_fused_step_resamples_only_below_ess_threshold_and_is_seeded() -> None:
     np.testing.assert_array_equal(runs[0], runs[1])
 
 
+def test_compiled_propagation_is_the_interface_default() -> None:
+    """OcclusionModel.propagate (one compiled call) against DegradationModel.propagate (repeated
+    next_state) from the same particles and stream state, with a drifting bias: identical."""
+    m = _model(bias_noise_std=0.02, unit_bias_std=0.3, growth_noise_std=0.05)
+    x = m.initial(300, KernelRandom(0))[::2]  # not contiguous
+    a, b = KernelRandom(5), KernelRandom(5)
+    fast = m.propagate(x, None, 5.0, 37, a)
+    generic = DegradationModel.propagate(m, x, None, 5.0, 37, b)
+    assert fast.shape == (37, 150, 4)
+    np.testing.assert_array_equal(fast, generic)
+    np.testing.assert_array_equal(a.state, b.state)  # the same number of draws
+    assert m.propagate(x, None, 5.0, 0, a).shape == (0, 150, 4)
+
+
 def test_compiled_first_passage_has_the_generic_law() -> None:
     """The occlusion model's compiled first passage against the interface's generic one (march on
     next_state, hazard interpolation): two-sample KS on the ToE over 4000 particles, level 1e-3."""

@@ -41,11 +41,13 @@ from pcm_phm.evaluation.scoring import score_prediction, summarise
 from pcm_phm.io import atomic_path, write_json_atomic
 from pcm_phm.parallel import fork_map
 from pcm_phm.prognosis import (
+    CovariateAdjustment,
     HazardZone,
     InnovationNoiseTuner,
     KernelRandom,
     MeasurementModel,
     OcclusionModel,
+    RecordConditions,
     RULDistribution,
 )
 from pcm_phm.prognosis.run import FilterSettings, run_history
@@ -306,7 +308,7 @@ class HistoryMeasurements:
     eol_fh: float
     times: np.ndarray
     records: list[np.ndarray]
-    inputs: list[dict[str, np.ndarray] | None]
+    inputs: list[Mapping[str, np.ndarray] | None]
     degradation_true: np.ndarray
 
     def since(self, i0: int) -> HistoryMeasurements:
@@ -318,10 +320,20 @@ class HistoryMeasurements:
 
 
 def history_measurements(
-    history: pd.DataFrame, feature: str, input_columns: Sequence[str] = ()
+    history: pd.DataFrame,
+    feature: str,
+    input_columns: Sequence[str] = (),
+    adjustment: CovariateAdjustment | None = None,
 ) -> HistoryMeasurements:
     """Group one history's finite ``feature`` records by ``time_fh``, with their ``input_columns``
-    (the model's inputs) and the true degradation (kept for scoring, never given to the filter)."""
+    (the model's inputs) and the true degradation (kept for scoring, never given to the filter).
+
+    With ``adjustment`` (the measurement model's covariates, whose columns are among
+    ``input_columns``) the inputs of each time are :class:`~pcm_phm.prognosis.RecordConditions`
+    that carry their records' condition shifts, the covariate terms computed for the whole
+    history in one call (:meth:`~pcm_phm.prognosis.CovariateAdjustment.shifts`): each record's
+    shift depends on its own covariates only, so nothing a time carries comes from a later record
+    (the filter stays causal), and the numbers are those of one call per time, bit for bit."""
     hid = int(history["history_id"].iloc[0])
     eol = float(history["eol_fh"].iloc[0])
     z = history[feature].to_numpy(dtype=float)
@@ -337,10 +349,13 @@ def history_measurements(
 
     records = column(feature) if t.size else []
     cols = list(input_columns)
-    per_col = {c: column(c) for c in cols} if t.size else {}
-    inputs: list[dict[str, np.ndarray] | None] = [
-        {c: per_col[c][i] for c in cols} if cols else None for i in range(times.size)
-    ]
+    inputs: list[Mapping[str, np.ndarray] | None]
+    if cols and adjustment is not None:
+        sorted_cols = {c: history[c].to_numpy(dtype=float)[keep][order] for c in cols}
+        inputs = list(RecordConditions.split(sorted_cols, adjustment, cuts)) if t.size else []
+    else:
+        per_col = {c: column(c) for c in cols} if t.size else {}
+        inputs = [{c: per_col[c][i] for c in cols} if cols else None for i in range(times.size)]
     d_true = np.array([float(np.mean(g)) for g in column("degradation")]) if t.size else np.zeros(0)
     return HistoryMeasurements(hid, eol, times, records, inputs, d_true)
 
@@ -358,10 +373,10 @@ def prognose_history(
     keep_distributions: bool = False,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[float, RULDistribution]]:
     """Run the filter on one history; returns prediction rows, track rows and kept distributions."""
-    hm = history_measurements(history, feature, model.inputs)
+    mm = model.measurement
+    hm = history_measurements(history, feature, model.inputs, mm.covariates)
     if hm.times.size == 0:
         return [], [], {}
-    mm = model.measurement
     if settings.start == "detection":
         i0 = min(int(np.searchsorted(hm.times, detection_time_fh)), hm.times.size - 1)
         z0 = mm.adjust(hm.records[i0], hm.inputs[i0])
@@ -369,6 +384,9 @@ def prognose_history(
         model = model.replace(d0=d_guess, d0_std=max(0.1, 0.5 * d_guess), unit_bias_std=0.0)
         hm = hm.since(i0)
     if settings.estimate_noise:
+        # the inputs carry their records' shifts, computed for the whole history at once
+        # (history_measurements); each record's adjustment reads its own covariates only, so
+        # the estimate below still uses the records up to detection alone
         at_reference = [mm.adjust(z, u) for z, u in zip(hm.records, hm.inputs, strict=True)]
         s_e = snapshot_noise_fraction(
             mm, hm.times, at_reference, detection_time_fh, default=model.noise_fraction

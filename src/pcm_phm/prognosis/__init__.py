@@ -22,7 +22,12 @@ from __future__ import annotations
 from pcm_phm.prognosis.filter import ParticleFilter, StateEstimate
 from pcm_phm.prognosis.hazard import HazardZone
 from pcm_phm.prognosis.interface import DegradationModel, Inputs, StepResult
-from pcm_phm.prognosis.measurement import CovariateAdjustment, MeasurementModel, isotonic
+from pcm_phm.prognosis.measurement import (
+    CovariateAdjustment,
+    MeasurementModel,
+    RecordConditions,
+    isotonic,
+)
 from pcm_phm.prognosis.models import (
     ExponentialHIModel,
     HIDegradationModel,
@@ -51,6 +56,7 @@ __all__ = [
     "OcclusionModel",
     "ParticleFilter",
     "RULDistribution",
+    "RecordConditions",
     "StateEstimate",
     "StepResult",
     "Templates",

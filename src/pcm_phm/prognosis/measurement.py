@@ -28,6 +28,8 @@ Operating condition as an input
     record at c is the reference prediction moved by the same shift (:meth:`MeasurementModel.at_condition`).
     β and ḡ come from the feature-selection database; c are sensor readings (no truth involved).
     Which columns are covariates is the caller's choice (the PCM's: :mod:`pcm_phm.pcm`).
+    :class:`RecordConditions` are such inputs with their records' shifts computed beforehand, for
+    a whole history at once (a record's shift reads its own covariates only).
 
 References: Barlow et al., "Statistical inference under order restrictions", 1972
 (pool-adjacent-violators).
@@ -38,7 +40,7 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -166,10 +168,28 @@ class CovariateAdjustment:
         return np.column_stack(cols) if cols else np.empty((0, 0))
 
     def shift(self, data: Any) -> FloatArray:
-        """Σ β_j (g_j(c) − ḡ_j) of each record [unit of y]; 0 where a term is not finite."""
+        """Σ β_j (g_j(c) − ḡ_j) of each record [unit of y]; 0 where a term is not finite.
+
+        For :class:`RecordConditions` made with this adjustment, the shifts they carry (computed
+        beforehand, the same numbers) are returned as they are (read-only)."""
+        if isinstance(data, RecordConditions) and data.adjustment is self:
+            return data.shift
         x = self.design(data, self.terms) - self.centres
         out = x @ self.coefficients
         return np.where(np.isfinite(out), out, 0.0)
+
+    def shifts(self, data: Any, cuts: Any) -> list[FloatArray]:
+        """:meth:`shift` of each part of the records of ``data`` cut before the indices ``cuts``
+        (as ``np.split``) [unit of y]: the terms of all records in one call (elementwise), the
+        sum over the terms part by part, so each part gets the numbers one :meth:`shift` call on
+        its own records gives, bit for bit (a matrix-vector product may sum one record's terms
+        in another order than several records')."""
+        x = self.design(data, self.terms) - self.centres
+        out: list[FloatArray] = []
+        for part in np.split(x, cuts):
+            s = part.copy() @ self.coefficients  # a fresh (m, p) array, as in shift()
+            out.append(np.where(np.isfinite(s), s, 0.0))
+        return out
 
     @classmethod
     def fit(
@@ -220,6 +240,53 @@ class CovariateAdjustment:
             raise InputError(
                 "measurement_model.covariates", f"bad entry ({exc})", "terms/coefficients/centres"
             ) from None
+
+
+class RecordConditions(Mapping[str, FloatArray]):
+    """The covariate columns of the records of one time, with their condition shifts.
+
+    A read-only mapping column → values (m,) [SI unit of the column], used as a model's inputs u
+    like a plain ``dict``; it also carries ``shift`` (m,), Σ β_j (g_j(c) − ḡ_j) of each record by
+    ``adjustment`` [unit of y], which :meth:`CovariateAdjustment.shift` returns instead of
+    recomputing it (the filter asks for it several times a step). :meth:`split` computes the
+    shifts of every record of a history in one call: a record's shift depends on its own
+    covariates only, so the shifts of a time read no record of a later time (causal).
+    """
+
+    __slots__ = ("_columns", "adjustment", "shift")
+
+    def __init__(
+        self, columns: Mapping[str, FloatArray], adjustment: CovariateAdjustment, shift: FloatArray
+    ) -> None:
+        self._columns = dict(columns)
+        self.adjustment = adjustment
+        self.shift = shift
+
+    def __getitem__(self, name: str) -> FloatArray:
+        return self._columns[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._columns)
+
+    def __len__(self) -> int:
+        return len(self._columns)
+
+    @classmethod
+    def split(
+        cls, columns: Mapping[str, FloatArray], adjustment: CovariateAdjustment, cuts: Any
+    ) -> list[RecordConditions]:
+        """The records of ``columns`` (each (N,), records in time order) cut before the indices
+        ``cuts`` (as ``np.split``), each part with its records' shifts by ``adjustment``
+        (:meth:`CovariateAdjustment.shifts`: the terms of all N records in one call, the same
+        numbers as one :meth:`CovariateAdjustment.shift` call per part)."""
+        cols = {c: np.asarray(v, dtype=float) for c, v in columns.items()}
+        shifts = adjustment.shifts(cols, cuts)
+        parts = {c: np.split(v, cuts) for c, v in cols.items()}
+        out = []
+        for i, s in enumerate(shifts):
+            s.flags.writeable = False  # shared by every caller of shift(): never changed
+            out.append(cls({c: parts[c][i] for c in cols}, adjustment, s))
+        return out
 
 
 MIN_ADJUSTED_SPAN = 0.5

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
 from pcm_phm.prognosis.rng import KernelRandom
-from pcm_phm.prognosis.rul import RULDistribution, weighted_quantile
+from pcm_phm.prognosis.rul import RULDistribution, weighted_quantile_columns
 
 if TYPE_CHECKING:
     from pcm_phm.prognosis.interface import DegradationModel
@@ -106,11 +106,11 @@ def march(
             orchard[k : k + m] = pdf @ w[live]
             keep = h[-1] < 1.0
         if save_every > 0:
-            for j in range(m):
-                if (k + j + 1) % save_every == 0:
-                    save_t.append(float(t_grid[j]))
-                    qv = [weighted_quantile(block[j][:, s], w, qs) for s in range(n_states)]
-                    save_q.append(np.stack(qv, axis=1))
+            js = [j for j in range(m) if (k + j + 1) % save_every == 0]
+            if js:  # the saved steps of the chunk in one sort: (3, len(js), n_states)
+                qv = weighted_quantile_columns(block[js].transpose(1, 0, 2), w, qs)
+                save_t += [float(t_grid[j]) for j in js]
+                save_q += [qv[:, i] for i in range(len(js))]
         x, h_prev = block[-1], h[-1]
         k += m
         m = min(2 * m, max_chunk_steps)

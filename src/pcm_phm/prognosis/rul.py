@@ -15,6 +15,7 @@ Weighted statistics (vocabulary as in ProgPy's ``UncertainData``):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -68,6 +69,14 @@ class RULDistribution:
         """RUL samples r_i = ToE_i − t_prediction [time unit]."""
         return self.time_of_event - self.t_prediction
 
+    @cached_property
+    def _sorted(self) -> tuple[FloatArray, FloatArray]:
+        """(RUL samples sorted (stable), their cumulative weights), computed once: what
+        :meth:`percentile` and :meth:`cdf` read (the instance is immutable)."""
+        s = self.samples
+        order = np.argsort(s, kind="stable")
+        return s[order], np.cumsum(self.weights[order])
+
     @property
     def censored_fraction(self) -> float:
         """Probability mass of samples that did not fail within the horizon [-]."""
@@ -99,13 +108,12 @@ class RULDistribution:
         qa = np.asarray(q, dtype=float)
         if np.any((qa < 0) | (qa > 100)) or not np.isfinite(qa).all():
             raise InputError("q", q, "percentiles in [0, 100]")
-        return weighted_quantile(self.samples, self.weights, qa / 100.0)
+        s, cw = self._sorted
+        return _quantile_sorted(s, cw, qa / 100.0)
 
     def cdf(self, r: Any) -> Any:
         """P(RUL ≤ r) for scalar or array ``r`` [time unit]."""
-        order = np.argsort(self.samples, kind="stable")
-        s = self.samples[order]
-        cw = np.cumsum(self.weights[order])
+        s, cw = self._sorted
         k = np.searchsorted(s, np.asarray(r, dtype=float), side="right")
         out = np.where(k > 0, cw[np.maximum(k - 1, 0)], 0.0)
         return float(out) if np.ndim(out) == 0 else out
@@ -137,10 +145,35 @@ def weighted_quantile(values: FloatArray, weights: FloatArray, p: Any) -> Any:
     v = np.asarray(values, dtype=float)
     w = np.asarray(weights, dtype=float)
     order = np.argsort(v, kind="stable")
-    v = v[order]
-    cw = np.cumsum(w[order])
-    total = cw[-1]
+    return _quantile_sorted(v[order], np.cumsum(w[order]), p)
+
+
+def _quantile_sorted(v: FloatArray, cw: FloatArray, p: Any) -> Any:
+    """:func:`weighted_quantile` of sorted values ``v`` with cumulative weights ``cw``."""
     pa = np.asarray(p, dtype=float)
-    k = np.searchsorted(cw, pa * total * (1 - 1e-12), side="left")
+    k = np.searchsorted(cw, pa * cw[-1] * (1 - 1e-12), side="left")
     out = v[np.minimum(k, v.size - 1)]
     return float(out) if np.ndim(out) == 0 else out
+
+
+def weighted_quantile_columns(values: FloatArray, weights: FloatArray, p: Any) -> FloatArray:
+    """:func:`weighted_quantile` of every column of ``values``, one sort for all of them.
+
+    ``values`` (n, ...) are n samples of several variables [any unit], ``weights`` (n,) finite
+    and non-negative [-], ``p`` (k,) in [0, 1]; returns shape (k, ...), entry [j, c] equal to
+    ``weighted_quantile(values[:, c], weights, p[j])`` (the same sort, sums and selection).
+
+    >>> weighted_quantile_columns(np.array([[3.0, 0.0], [1.0, 2.0], [2.0, 1.0]]), np.ones(3),
+    ...                           np.array([0.5])).tolist()
+    [[2.0, 1.0]]
+    """
+    v = np.asarray(values, dtype=float)
+    w = np.asarray(weights, dtype=float)
+    pa = np.atleast_1d(np.asarray(p, dtype=float))
+    order = np.argsort(v, axis=0, kind="stable")
+    cw = np.cumsum(w[order], axis=0)  # running sums down each column, as a 1-D cumsum
+    target = pa.reshape(-1, *(1,) * v.ndim) * cw[-1] * (1 - 1e-12)  # (k, 1, ...)
+    # first index with cw ≥ target (searchsorted "left": cw does not decrease, w ≥ 0)
+    k = np.minimum(np.sum(cw < target, axis=1), v.shape[0] - 1)
+    v_sorted = np.take_along_axis(v, order, axis=0)
+    return np.take_along_axis(v_sorted[None], k[:, None], axis=1)[:, 0]

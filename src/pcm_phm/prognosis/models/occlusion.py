@@ -26,9 +26,10 @@
     learns b₁, b₂ from its own early records (d ≈ 0 at installation), never from its truth.
 
 One compiled transition, :func:`_occl_advance` (the particles of a row list, in place, draws from
-the prognosis' one random stream), is used by ``next_state``, the first-passage prediction (step
-by step over the particles still short of their threshold) and the fused filter step, so the
-three give the same law, and the filter steps the same draws. The operating
+the prognosis' one random stream), is used by ``next_state``, ``propagate`` (many steps in one
+call), the first-passage prediction (step by step over the particles still short of their
+threshold) and the fused filter step, so they give the same law, and the filter steps and
+``propagate`` the same draws as repeated ``next_state``. The operating
 condition enters as inputs u (the measurement model's covariate columns): each record is compared
 with the prediction at its own condition (:mod:`pcm_phm.prognosis.measurement`).
 
@@ -216,6 +217,20 @@ def _occl_advance(
 def _occl_next_state(x: FloatArray, dt: float, noise: Noise, st: Any) -> FloatArray:
     out = x.copy()
     _occl_advance(out, np.arange(x.shape[0]), x.shape[0], dt, noise, st)
+    return out
+
+
+@njit(cache=True)
+def _occl_propagate(x: FloatArray, dt: float, n_steps: int, noise: Noise, st: Any) -> FloatArray:
+    """``n_steps`` transitions of all particles, shape (n_steps, n, 4): repeated
+    :func:`_occl_next_state` in one call (the same draws, in the same order)."""
+    n = x.shape[0]
+    out = np.empty((n_steps, n, x.shape[1]))
+    xs = x.copy()
+    rows = np.arange(n)
+    for k in range(n_steps):
+        _occl_advance(xs, rows, n, dt, noise, st)
+        out[k] = xs
     return out
 
 
@@ -447,6 +462,16 @@ class OcclusionModel(DegradationModel):
         return _occl_next_state(  # type: ignore[no-any-return]
             np.ascontiguousarray(x, dtype=np.float64), float(dt), self._noises, rng.state
         )
+
+    def propagate(
+        self, x: FloatArray, u: Inputs, dt: float, n_steps: int, rng: KernelRandom
+    ) -> FloatArray:
+        """``n_steps`` steps of dt [fh], shape (n_steps, n, 4): repeated ``next_state`` in one
+        compiled call (:func:`_occl_propagate`, the same draws)."""
+        return _occl_propagate(  # type: ignore[no-any-return]
+            np.ascontiguousarray(x, dtype=np.float64), float(dt), int(n_steps), self._noises,
+            rng.state,
+        )  # fmt: skip
 
     def _measurement(self, z: Any, u: Inputs) -> tuple[float, int]:
         """(z̄ at the reference condition, number of records) of one time."""
