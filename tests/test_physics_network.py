@@ -249,7 +249,11 @@ def test_simulated_filter_dp_follows_the_filter_law(raw_run) -> None:  # type: i
     rho = float(fl.density_kg_m3(raw_run.temperature_c))
     coef = filter_coefficients(p.hp_filter, raw_run.occlusion, mu, rho)
     q = c("q_hp_filter_m3s")
-    assert np.allclose(c("p2_pa") - c("p3_pa"), coef.dp(q), rtol=1e-9, atol=1e-6)
+    # the recorded flow is the last Newton evaluation moved along its linearisation (so that
+    # every node balance holds exactly); a step accepted after one correction leaves the law's
+    # residual at the size of the next correction, which the integrator keeps below tol / 10
+    tol = p.numerics.newton_tol_pa
+    assert np.max(np.abs(c("p2_pa") - c("p3_pa") - coef.dp(q))) < 0.1 * tol
 
 
 def test_filter_dp_rises_with_occlusion_and_full_jamming_is_finite() -> None:

@@ -21,7 +21,9 @@ of 9 chambers ``Q = A_p sum_i sp(s_i')``, ``s_i' = R (omega tan(theta) sin(phi_i
 theta' sec^2(theta) (1 - cos(phi_i)))``.
 
 The integrator (:func:`integrate`) is a fixed-step IMEX scheme: pressures and line flows by
-BDF2 (backward Euler on the first step) with Newton iterations on the analytic 9x9 Jacobian;
+BDF2 (backward Euler on the first step) with Newton iterations on the analytic 9x9 Jacobian
+(to a correction below ``newton_tol_pa``, or one correction whose predicted successor, from the
+measured quadratic rate, is below a tenth of it);
 poppets, swashplate, actuators and reservoir by semi-implicit Euler (linear implicit in spring,
 damping and stop forces). :func:`rhs` is the same model as a plain ODE right-hand side for
 scipy's stiff solvers.
@@ -117,6 +119,7 @@ N_EXTRA = 34
 # (-p4 through the relief valve), so in this order I - gamma dt J is tridiagonal plus the two
 # corner entries (p4, p7) and (p7, p4).
 RING = (0, 1, 2, 3, 7, 4, 5, 8, 6)
+FULL_CHECK_STEPS = 8  # steps between Newton iterations run to the tolerance (integrate)
 
 
 @njit(cache=True)
@@ -500,6 +503,12 @@ def integrate(y0: NDArray[np.float64], t0: float, dt: float, n_steps: int, vd_gr
     tol = P[P_NTOL]
     max_iter = int(P[P_NITER])
     total_iter = 0
+    # Newton's convergence is quadratic, |dz_k+1| ~ c |dz_k|^2: c is measured whenever a step
+    # iterates twice or more (at least every FULL_CHECK_STEPS steps), and a first correction
+    # whose predicted next one is below tol / 10 is accepted without the iteration that would
+    # only confirm it (Hairer & Wanner's test on the estimated remaining error, Solving ODEs
+    # II, IV.8, with the quadratic rate in place of the linear one)
+    c_quad = -1.0  # [1/Pa]; < 0: not measured yet
     k_out = 0
     k_acc = 0
     for n in range(n_steps):
@@ -515,6 +524,8 @@ def integrate(y0: NDArray[np.float64], t0: float, dt: float, n_steps: int, vd_gr
             z[i] = 2.0 * y[i] - z_prev[i] if bdf2 else y[i]
         for k in range(N_NODES):  # beta/V frozen over the step (at the old pressures)
             extra[8 + k] = bulk_modulus(y[k], P) / P[P_V1 + k]
+        d_prev = 0.0
+        may_accept = c_quad >= 0.0 and n % FULL_CHECK_STEPS != 0
         for _it in range(max_iter):
             total_iter += 1
             branch_flows(z, y, qgeo, vd, P, f, jac, extra, True)
@@ -530,8 +541,11 @@ def integrate(y0: NDArray[np.float64], t0: float, dt: float, n_steps: int, vd_gr
                 z[i] += r[i]
                 if i < N_NODES and abs(r[i]) > dmax:
                     dmax = abs(r[i])
-            if dmax < tol:
+            if _it > 0 and d_prev > 0.0:
+                c_quad = dmax / (d_prev * d_prev)
+            if dmax < tol or (_it == 0 and may_accept and 10.0 * c_quad * dmax * dmax < tol):
                 break
+            d_prev = dmax
         # flows at the final iterate, linearised from the last evaluation (no extra call)
         linearised_flows(r, extra)
         for i in range(N_IMPLICIT):
