@@ -17,12 +17,8 @@ import time
 import numpy as np
 
 from pcm_phm.campaigns.plans import history_life, testing_plan
-from pcm_phm.scenarios.debris import DebrisModel
+from pcm_phm.scenarios.debris import NOMINAL_LIFE_FH, DebrisModel
 from pcm_phm.scenarios.usage import life_statistics
-
-SOURCED_LIFE_FH = 3000.0
-"""FAA AC 43.13-1B (1998), 9-28: absent the manufacturer's instructions, a recommended service
-life of 3000 h for hydraulic pressure-filter elements (1500 h return, 600 h case drain)."""
 
 
 def main() -> None:
@@ -34,16 +30,15 @@ def main() -> None:
     fleets = {
         "conditions, closed-form debris": {},
         "conditions, simulated debris": {"debris_source": "simulated"},
-        "missions": {"usage": "missions", "max_fh": 8000.0},
+        "missions": {"usage": "missions"},  # (max_fh: plans.MISSION_MAX_FH, 5 design lives)
         "missions without the particle-size spread": {
             "usage": "missions",
-            "max_fh": 8000.0,
             "particle_size_rel_std": 0.0,
         },
     }
     print(
         f"calibration target (nominal unit, nominal mix): {target:.0f} h; "
-        f"sourced figure (AC 43.13-1B pressure filter): {SOURCED_LIFE_FH:.0f} h"
+        f"sourced figure (AC 43.13-1B pressure filter): {NOMINAL_LIFE_FH:.0f} h"
     )
     rng = np.random.default_rng(args.seed)
     for name, cfg in fleets.items():

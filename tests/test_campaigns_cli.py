@@ -158,7 +158,7 @@ def test_tiny_feature_selection_build_resume_refuse_overwrite(tmp_path, capsys):
 
 def test_tiny_testing_build_with_a_config_file(tmp_path):
     config = tmp_path / "fast.toml"  # few, short snapshots: the engine is under test, not physics
-    config.write_text("[testing]\nstep_fh = 400.0\nduration_s = 0.2\nwindows = 1\n")
+    config.write_text("[testing]\nstep_fh = 1000.0\nduration_s = 0.2\nwindows = 1\n")
     out = str(tmp_path / "test")
     argv = ["database", "testing", "--out", out, "--histories", "1", "--healthy-histories", "1"]
     assert main([*argv, "--seed", "3", "--workers", "2", "--quiet", "--config", str(config)]) == 0
@@ -168,5 +168,5 @@ def test_tiny_testing_build_with_a_config_file(tmp_path):
     assert sorted(records.history_id.unique()) == [0, 1]
     assert records.loc[records.healthy, "eol_fh"].isna().all()
     assert (
-        json.loads((tmp_path / "test" / "manifest.json").read_text())["config"]["step_fh"] == 400.0
+        json.loads((tmp_path / "test" / "manifest.json").read_text())["config"]["step_fh"] == 1000.0
     )

@@ -19,7 +19,7 @@ feature_selection_plan = _plans.feature_selection_plan
 make_testing_plan = _plans.testing_plan  # not named test*: pytest would collect it
 
 FS_SMALL = {"feature_selection": {"duration_s": 0.3, "windows": 2}}
-TE_SMALL = {"testing": {"duration_s": 0.2, "windows": 1, "step_fh": 150.0}}
+TE_SMALL = {"testing": {"duration_s": 0.2, "windows": 1, "step_fh": 375.0}}
 
 
 def test_condition_counts_follow_shares() -> None:
@@ -124,14 +124,14 @@ def test_healthy_max_fh_shortens_healthy_histories_only() -> None:
     none = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": None}}
     # absent and None alike: the config (and so the database's config hash) is unchanged
     assert make_testing_plan(1, 1, seed=4, config=none).config == base.config
-    short_cfg = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 300.0}}
+    short_cfg = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 750.0}}
     short = make_testing_plan(histories=1, healthy_histories=1, seed=4, config=short_cfg)
-    assert short.config["healthy_max_fh"] == 300.0 and short.config != base.config
+    assert short.config["healthy_max_fh"] == 750.0 and short.config != base.config
     healthy = short.run_task(short.tasks[1])
-    assert healthy["time_fh"].max() == 300.0  # first snapshot at or after 300 fh (150 fh steps)
-    assert base.run_task(base.tasks[1])["time_fh"].max() == 1650.0  # 1.3 x 1200 fh, rounded up
+    assert healthy["time_fh"].max() == 750.0  # first snapshot at or after 750 fh (375 fh steps)
+    assert base.run_task(base.tasks[1])["time_fh"].max() == 4125.0  # 1.3 x 3000 fh, rounded up
     pd.testing.assert_frame_equal(short.run_task(short.tasks[0]), base.run_task(base.tasks[0]))
-    bad = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 100.0}}  # < step_fh
+    bad = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 250.0}}  # < step_fh
     with pytest.raises(InputError, match="healthy_max_fh"):
         make_testing_plan(1, 1, seed=4, config=bad)
 

@@ -15,7 +15,7 @@ KEYS = (
     "name", "parameter", "cost_per_fh", "cost_per_fh_ci", "life_used_fraction",
     "in_flight_events_per_1e5_fh", "unscheduled_removals_per_1e5_fh", "availability",
 )  # fmt: skip
-FAST = ["--helicopters", "10", "--years", "3"]
+FAST = ["--helicopters", "10", "--years", "8"]  # 4800 fh each: a few 3000 fh lives
 
 
 def test_cli_writes_the_table_and_the_figure(

@@ -105,7 +105,7 @@ def test_the_oil_warms_from_the_ambient_to_the_hot_day_operating_temperature() -
 def test_a_mission_testing_database() -> None:
     """Each step has a ground-run and an in-flight snapshot of the flight flown then, with its
     mission, phase and the cumulative wear; wear and occlusion grow together; the unit's life ends where its own critical occlusion is reached; same seed, same records."""
-    cfg = {"testing": {"usage": "missions", "duration_s": 0.2, "step_fh": 100.0}}
+    cfg = {"testing": {"usage": "missions", "duration_s": 0.2, "step_fh": 250.0}}
     plan = make_testing_plan(1, 1, seed=2, config=cfg)
     df = plan.run_task(plan.tasks[0])
     for col in ("mission", "phase", "monitoring_point", "wear_volume_m3", "phi_crit"):
@@ -147,7 +147,7 @@ def test_a_mission_testing_database() -> None:
 
 
 def test_a_conditions_fleet_life_is_its_histories() -> None:
-    cfg = {"testing": {"duration_s": 0.2, "step_fh": 200.0}}
+    cfg = {"testing": {"duration_s": 0.2, "step_fh": 500.0}}
     plan = make_testing_plan(2, 0, seed=4, config=cfg)
     for i in range(2):
         df = plan.run_task(plan.tasks[i])
@@ -163,7 +163,7 @@ def test_a_units_particle_size_sets_how_fast_its_debris_clogs() -> None:
     from pcm_phm.physics.params import default_params
     from pcm_phm.scenarios.debris import DebrisModel, occlusion_from_debris
 
-    base = {"usage": "missions", "duration_s": 0.2, "step_fh": 200.0}
+    base = {"usage": "missions", "duration_s": 0.2, "step_fh": 500.0}
     plan0 = make_testing_plan(
         2, 0, seed=8, config={"testing": {**base, "particle_size_rel_std": 0.0}}
     )
@@ -202,10 +202,10 @@ def test_in_flight_snapshots_every_few_steps_keep_the_other_draws() -> None:
     """With ``in_flight_step_fh`` = 2 x ``step_fh`` the ground run is still taken every step
     and the in-flight snapshot every other step; every record kept is the every-step
     database's record (each snapshot's seed is spawned whether it is taken or not)."""
-    base = {"usage": "missions", "duration_s": 0.2, "step_fh": 100.0, "max_fh": 800.0}
+    base = {"usage": "missions", "duration_s": 0.2, "step_fh": 250.0, "max_fh": 2000.0}
     every = make_testing_plan(1, 0, seed=3, config={"testing": base})
     sparse = make_testing_plan(
-        1, 0, seed=3, config={"testing": {**base, "in_flight_step_fh": 200.0}}
+        1, 0, seed=3, config={"testing": {**base, "in_flight_step_fh": 500.0}}
     )
     a, b = every.run_task(every.tasks[0]), sparse.run_task(sparse.tasks[0])
     t_air = b.loc[b["monitoring_point"] == "in_flight", "time_fh"].unique()
@@ -215,7 +215,7 @@ def test_in_flight_snapshots_every_few_steps_keep_the_other_draws() -> None:
     key = ["time_fh", "monitoring_point", "window"]
     kept = a.merge(b[key], on=key).sort_values(key).reset_index(drop=True)
     pd.testing.assert_frame_equal(kept, b.sort_values(key).reset_index(drop=True))
-    for bad in (150.0, 50.0, "often"):
+    for bad in (375.0, 125.0, "often"):
         with pytest.raises(InputError, match="in_flight_step_fh"):
             make_testing_plan(1, 0, config={"testing": {**base, "in_flight_step_fh": bad}})
 
@@ -253,7 +253,7 @@ def test_a_flight_log_stops_once_its_history_has_all_it_reads() -> None:
 
     from pcm_phm.campaigns.plans import _unit, mission_trajectory
 
-    cfg = {"testing": {"usage": "missions", "duration_s": 0.2, "step_fh": 50.0}}
+    cfg = {"testing": {"usage": "missions", "duration_s": 0.2, "step_fh": 125.0}}
     plan = make_testing_plan(1, 0, seed=6, config=cfg)
     unit, _, phi_crit, streams = _unit(plan, 0)
     _, short, phi_s, eol_s, _ = mission_trajectory(
@@ -270,7 +270,7 @@ def test_a_flight_log_stops_once_its_history_has_all_it_reads() -> None:
     assert math.isfinite(eol_s) and eol_s == eol_f
     hazard_hi = max(plan.extra_manifest["hazard_phi"][1], phi_crit)
     t_hazard = short.knots_fh[np.nonzero(phi_s > hazard_hi)[0][0]]
-    last_snapshot = math.ceil((t_hazard + plan.config["extra_fh_after_hazard"]) / 50.0) * 50.0
+    last_snapshot = math.ceil((t_hazard + plan.config["extra_fh_after_hazard"]) / 125.0) * 125.0
     assert short.end_fh[-1] > last_snapshot
     # a stop rule on the hours alone: the log ends with the first flight past them
     usage = UnitUsage(dict(LIB.fleet.mission_mix), 1.0, 1.0)

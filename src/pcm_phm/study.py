@@ -50,32 +50,34 @@ DEFAULT_CONFIG: dict[str, Any] = {
     # pcm_phm.scenarios.usage): each unit its mission mix, pilot and turbulence, its wear from
     # the simulated motion of every phase it flies, climate and warm-up; a monitoring snapshot
     # of the pre-flight ground run every step_fh and of an airborne instant every
-    # in_flight_step_fh (50 fh: a fifth of the steps, which keeps the study in its time budget;
-    # chosen for cost, before any result).
+    # in_flight_step_fh (a fifth of the steps, which keeps the study in its time budget; chosen
+    # for cost, before any result). The time settings scale with the 3000 fh design life
+    # (pcm_phm.scenarios.debris.NOMINAL_LIFE_FH): ~120 ground runs a life.
     "testing": {
         "histories": 50,
         "healthy_histories": 25,
-        "step_fh": 10.0,
+        "step_fh": 25.0,
         "duration_s": 1.0,
         "windows": 2,
         "usage": "missions",
         "monitoring_points": ["ground_run", "in_flight"],
-        "in_flight_step_fh": 50.0,
+        "in_flight_step_fh": 125.0,
     },
     # The evaluation fleet: the [testing] design (step_fh, duration_s, windows) with its own
     # histories and seed. seed None = study seed + EVALUATION_SEED_OFFSET. 60 healthy histories:
     # >= 59, so that 0 false alarms bound the rate by <= 5 % (one-sided 95 % Clopper-Pearson,
     # evaluation.intervals.units_for_upper_bound(0.05)). healthy_max_fh None: healthy histories
-    # as long as the development ones (1560 fh); a number shortens them (cheaper, the false-alarm
+    # as long as the development ones (3900 fh); a number shortens them (cheaper, the false-alarm
     # rate is then per healthy_max_fh of service).
     "evaluation": {"seed": None, "histories": 50, "healthy_histories": 60, "healthy_max_fh": None},
     "detection": {"detector": "ninety_ninety"},  # chosen on the development DB (detection.run)
     "prognosis": {"particles": 1000, "method": "first_passage"},  # development DB
     # Maintenance decisions (issue 12, pcm_phm.maintenance): fleet of the policy comparison;
-    # feature None = the first of [study] features. Costs: maintenance/costs.toml.
+    # feature None = the first of [study] features. Costs: maintenance/costs.toml. 25 years (an
+    # airframe's service life, estimate) at 600 fh a year: five 3000 fh design lives each.
     "maintenance": {
         "helicopters": 100,
-        "years": 10.0,
+        "years": 25.0,
         "utilisation_fh_per_year": 600.0,
         "inspection_interval_fh": 100.0,
         "feature": None,
@@ -101,7 +103,7 @@ QUICK_OVERRIDES: dict[str, Any] = {
     "testing": {
         "histories": 4,
         "healthy_histories": 3,
-        "step_fh": 50.0,
+        "step_fh": 125.0,
         "duration_s": 0.4,
         "windows": 2,
     },
@@ -171,13 +173,13 @@ def _monitor_shares(testing: dict[str, Any]) -> dict[str, float] | None:
     ground runs every step, in flight every ``in_flight_step_fh``), rounded to 1e-6; None
     (the time shares) if the options are not a mission fleet's valid ones (the testing plan
     then names the error)."""
-    from pcm_phm.campaigns.plans import MONITORING_POINTS
+    from pcm_phm.campaigns.plans import MONITORING_POINTS, TEST_DEFAULTS
     from pcm_phm.scenarios.conditions import default_conditions
     from pcm_phm.scenarios.missions import default_missions
     from pcm_phm.scenarios.usage import monitoring_condition_shares
 
     points = testing.get("monitoring_points", list(MONITORING_POINTS))
-    step, every = testing.get("step_fh", 10.0), testing.get("in_flight_step_fh")
+    step, every = testing.get("step_fh", TEST_DEFAULTS["step_fh"]), testing.get("in_flight_step_fh")
     try:
         ratio = 1 if every is None else max(1, round(float(every) / float(step)))
         valid = bool(points) and set(points) <= set(MONITORING_POINTS)

@@ -10,7 +10,7 @@
   operation is spent in a condition drawn with the shares; the captured debris (Archard) makes
   the occlusion grow; a snapshot is simulated every ``step_fh`` from a new filter until past
   the hazard band. Healthy histories have no debris growth (for false-alarm rates) and run
-  ``min(max_fh, 1.3 x the design life)`` (1560 fh), longer than a failing one; the optional
+  ``min(max_fh, 1.3 x the design life)`` (3900 fh), longer than a failing one; the optional
   ``healthy_max_fh`` shortens them (a cheaper false-alarm fleet, whose rate is then per
   ``healthy_max_fh`` of service rather than per filter life).
 
@@ -81,14 +81,17 @@ FS_DEFAULTS: dict[str, Any] = {
 # sets the monitor's oil window (pcm_phm.features.envelope.VALID_OIL_TEMPERATURE_C, 0-90 degC):
 # its records span the climate's cold ground runs and hot days, so the healthy baseline and the
 # measurement model must cover every temperature the monitor accepts.
+# The time settings of a history are in proportion to the design life (DebrisModel.target_eol_fh,
+# 3000 fh): a snapshot every 25 fh is ~120 snapshots a life, as the paper's scale (1200 fh, every
+# 10 fh) had; max_fh 2.5 design lives; two steps past the hazard band.
 TEST_DEFAULTS: dict[str, Any] = {
     "histories": 50,
     "healthy_histories": 25,
-    "step_fh": 10.0,
+    "step_fh": 25.0,
     "duration_s": 1.0,
     "windows": 2,
-    "max_fh": 3000.0,
-    "extra_fh_after_hazard": 20.0,
+    "max_fh": 7500.0,
+    "extra_fh_after_hazard": 50.0,
 }
 DEBRIS_SOURCES = ("closed_form", "simulated")
 """``[testing] debris_source`` (issue 10, first step): ``"closed_form"`` (default) is Archard's
@@ -113,19 +116,19 @@ PARTICLE_SIZE_REL_STD = 0.2
 """A mission fleet's unit-to-unit lognormal spread of its debris' mean particle diameter [-]
 (estimate: the wear mechanism and the LP filter's cut differ between units; the layer-1 blocking
 scales as 1/d and the deposit's Carman-Kozeny resistance as 1/d^2, so the life depends on it)."""
-MISSION_MAX_FH = 6000.0
-"""A mission fleet's longest history [h] unless ``max_fh`` is given: its lives spread further
-than the conditions fleet's (373-3566 h over 100 units, ``bench/fleet_life.py``), and a unit
-still flying at ``max_fh`` has no end of life to predict."""
+MISSION_MAX_FH = 15000.0
+"""A mission fleet's longest history [h] unless ``max_fh`` is given (5 design lives): its lives
+spread further than the conditions fleet's (0.3-3 design lives over 100 units,
+``bench/fleet_life.py``), and a unit still flying at ``max_fh`` has no end of life to predict."""
 NOMINAL_PHASE_SNAPSHOTS = 4  # the nominal unit's snapshots per phase (mission calibration)
 NOMINAL_RATE_SEED = 20261216  # seed of the nominal unit's simulated rate table (calibration)
 NOMINAL_SNAPSHOTS = 8  # its snapshots per condition (the table's scatter then about 1-2 %)
 FAULT_DEFAULTS: dict[str, Any] = {
-    "step_fh": 10.0,
+    "step_fh": 25.0,  # the testing database's step
     "duration_s": 1.0,
     "windows": 2,
-    "healthy_max_fh": 300.0,  # a history: 300 fh of a healthy filter
-    "onset_fh": 100.0,  # the fault appears after the detector's reference records (issue 11)
+    "healthy_max_fh": 750.0,  # a history: 750 fh (30 snapshots) of a healthy filter
+    "onset_fh": 250.0,  # the fault appears after the detector's reference records (issue 11)
 }
 
 

@@ -147,7 +147,7 @@ class FleetLives:
     prediction_times_fh: list[NDArray[np.float64]] = field(repr=False)
     prediction_cdf: list[NDArray[np.float64]] = field(repr=False)
     horizons_fh: NDArray[np.float64] = field(repr=False)
-    step_fh: float = 10.0
+    step_fh: float = 25.0
 
     def __post_init__(self) -> None:
         n = len(self.eol_fh)
@@ -164,7 +164,7 @@ class FleetLives:
         return len(self.eol_fh)
 
     @classmethod
-    def from_lives(cls, eol_fh: Any, step_fh: float = 10.0) -> FleetLives:
+    def from_lives(cls, eol_fh: Any, step_fh: float = 25.0) -> FleetLives:
         """Lives without any prediction (for the policies that need none)."""
         e = np.asarray(eol_fh, dtype=float)
         empty = [np.zeros(0) for _ in e]

@@ -52,15 +52,27 @@ from pcm_phm.maintenance.policies import (
     weibull_optimal_interval,
 )
 
-SCHEDULED_INTERVALS_FH = (200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0, 900.0, 1000.0, 1200.0)
-"""The scheduled sweep [fh]: multiples of the default inspection interval up to the 1200 fh design
-life of the debris model (``scenarios.debris``)."""
-MANUAL_INTERVAL_FH = 500.0
-"""The interval a conservative maintenance manual would give [fh]; estimate: ~40 % of the 1200 fh
-design life (no published interval exists for this PCM filter)."""
+SCHEDULED_INTERVALS_FH = (
+    500.0,
+    600.0,
+    800.0,
+    1000.0,
+    1200.0,
+    1500.0,
+    1800.0,
+    2000.0,
+    2400.0,
+    3000.0,
+)
+"""The scheduled sweep [fh]: multiples of the default inspection interval up to the 3000 fh design
+life of the debris model (``scenarios.debris.NOMINAL_LIFE_FH``)."""
+MANUAL_INTERVAL_FH = 1200.0
+"""The interval a conservative maintenance manual would give [fh]; estimate: 40 % of the 3000 fh
+design life (no published interval exists for this PCM filter; AC 43.13-1B's 3000 h is the
+life of an element in the absence of one, the mean this fleet is calibrated to)."""
 P_SWEEP = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 """Risk thresholds p of the condition-based sweep [-] (1000 particles resolve 0.001)."""
-CBM_MARGIN_FH = 10.0
+CBM_MARGIN_FH = 25.0
 """Margin m added to the look-ahead [fh]; estimate: one snapshot step (the prediction's age)."""
 METRICS = (
     "cost_per_fh", "life_used_fraction", "in_flight_events_per_1e5_fh",

@@ -75,11 +75,12 @@ SIGNATURES = (
     "d_filter_jump",
     "d_filter_trend",
 )
-REFERENCE_FH = 100.0
-"""A history's own reference: its first 100 fh (the fault database's onset is at 100 fh, after
-it; in service, the first 100 fh after a filter change or a repair)."""
-WINDOW_FH = 50.0
-"""Trailing window of a signature: 5 snapshots of 2 records at the databases' 10 fh step (a
+REFERENCE_FH = 250.0
+"""A history's own reference: its first 250 fh, 10 snapshots at the databases' 25 fh step (the
+fault database's onset is at 250 fh, after it; in service, the first 250 fh after a filter
+change or a repair)."""
+WINDOW_FH = 125.0
+"""Trailing window of a signature: 5 snapshots of 2 records at the databases' 25 fh step (a
 design estimate, not tuned: enough records for a slope, short against a fault's onset)."""
 DETECTION_Z = 6.0
 """Detection threshold on the largest scaled signature. On the default training fault fleet
@@ -92,10 +93,12 @@ STUCK_RECORDS = 4
 mean of a live sensor with its noise never repeats to the last digit)."""
 ISOLATION_SNAPSHOTS = 6
 """Snapshots from the detection on whose signatures are classified together; the isolation is
-available at the last of them, one window (50 fh) after the detection. Chosen by cross-fitting
-on training fleets only (fit on the seed-1 training fleet, score the seed-8 one, and back, plus
-the already-explored seed-0 fleet): 1 snapshot isolated 139/179 and 124/146, 3 gave 148 and
-136, 6 gave 150 and 137, 10 gave 155 and 133; 6 is as good as 10 and isolates 30 fh sooner.
+available at the last of them, one window after the detection. Chosen by cross-fitting
+on training fleets only, at the 10 fh step of the former 1200 fh design life (the same snapshots
+a life as at 25 fh of the 3000 fh one): fit on the seed-1 training fleet, score the seed-8 one,
+and back, plus the already-explored seed-0 fleet: 1 snapshot isolated 139/179 and 124/146, 3
+gave 148 and 136, 6 gave 150 and 137, 10 gave 155 and 133; 6 is as good as 10 and isolates 4
+snapshots sooner.
 The held-out figure (README) comes from a fleet of a seed never used while choosing it."""
 SHRINKAGE = 0.2
 """Covariance shrinkage of the classifier towards its diagonal (a few dozen samples per class in

@@ -86,7 +86,7 @@ EOL_HORIZONS_FH = (
 )
 """Look-aheads h [fh] of the ``p_eol_within_<h>fh`` prediction columns, P(RUL <= h) from the
 RUL distribution (``RULDistribution.cdf``): what a replacement decision needs (issue 12:
-:mod:`pcm_phm.maintenance` interpolates between them). Not tuned: the snapshot step (10 fh) and
+:mod:`pcm_phm.maintenance` interpolates between them). Not tuned: the snapshot step (25 fh) and
 the inspection intervals of a maintenance programme (50-300 fh)."""
 
 
@@ -487,8 +487,8 @@ def prognose_database(
     resampler: str = "systematic",  # standard SIR choice (Douc & Cappé 2005), not tuned
     ess_threshold: float | None = None,  # resample every step (plain SIR), not tuned
     method: str = "first_passage",  # study config [prognosis] method
-    prediction_dt_fh: float = 5.0,  # numerical step [fh], half the snapshot step; not tuned
-    horizon_fh: float = 10_000.0,  # > 8 x the 1200 fh design life (debris model); not tuned
+    prediction_dt_fh: float = 12.5,  # numerical step [fh], half the 25 fh snapshot step; not tuned
+    horizon_fh: float = 25_000.0,  # > 8 x the 3000 fh design life (debris model); not tuned
     start: str = "install",  # development DB (a new filter is known to be clean)
     tune_noise: bool = True,  # development DB (figures in the docstring)
     estimate_noise: bool = True,  # development DB

@@ -13,7 +13,8 @@
   combined into the equivalent occlusion of the layer-1 cells (the dominant resistance):
   ``1 - phi = (1 - phi_b) / (1 + R_cake / R_cells)``.
 * The wear coefficient ``k`` is calibrated so that the nominal mission mix reaches the
-  critical occlusion at ``target_eol_fh`` flight hours.
+  critical occlusion at ``target_eol_fh`` flight hours: :data:`NOMINAL_LIFE_FH`, the sourced
+  service life of an aircraft hydraulic pressure-filter element (an estimate for this PCM).
 """
 
 from __future__ import annotations
@@ -32,6 +33,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.simulation import SimulationResult
 
 SECONDS_PER_HOUR = 3600.0
+NOMINAL_LIFE_FH = 3000.0
+"""The nominal unit's life [fh]: FAA AC 43.13-1B §9-28's recommended service life of hydraulic
+pressure-filter elements "in the absence of specific replacement instructions" (3000 h; return
+filters 1500 h, case-drain filters 600 h). No life is published for this PCM's element, so it is
+an estimate; the fleet's lives are what its flying gives around it (issue 10). The paper's own
+example, and this project's calibration before, was 1200 h."""
 
 
 @dataclass(frozen=True)
@@ -53,7 +60,7 @@ class DebrisModel:
     blocking_fraction: float = 0.6
     shape_factor: float = 1.0
     cake_porosity: float = 0.4
-    target_eol_fh: float = 1200.0
+    target_eol_fh: float = NOMINAL_LIFE_FH
     wear_rel_std: float = 0.25
 
 
