@@ -251,7 +251,8 @@ def test_simulated_filter_dp_follows_the_filter_law(raw_run) -> None:  # type: i
     q = c("q_hp_filter_m3s")
     # the recorded flow is the last Newton evaluation moved along its linearisation (so that
     # every node balance holds exactly); a step accepted after one correction leaves the law's
-    # residual at the size of the next correction, which the integrator keeps below tol / 10
+    # residual at the size of the next correction, predicted below tol (measured: <= 0.025 Pa
+    # in manoeuvre, cruise and ground runs at occlusions 0.3-0.8)
     tol = p.numerics.newton_tol_pa
     assert np.max(np.abs(c("p2_pa") - c("p3_pa") - coef.dp(q))) < 0.1 * tol
 

@@ -23,7 +23,7 @@ theta' sec^2(theta) (1 - cos(phi_i)))``.
 The integrator (:func:`integrate`) is a fixed-step IMEX scheme: pressures and line flows by
 BDF2 (backward Euler on the first step) with Newton iterations on the analytic 9x9 Jacobian
 (to a correction below ``newton_tol_pa``, or one correction whose predicted successor, from the
-measured quadratic rate, is below a tenth of it);
+measured quadratic rate, is below it);
 poppets, swashplate, actuators and reservoir by semi-implicit Euler (linear implicit in spring,
 damping and stop forces). :func:`rhs` is the same model as a plain ODE right-hand side for
 scipy's stiff solvers.
@@ -119,7 +119,7 @@ N_EXTRA = 34
 # (-p4 through the relief valve), so in this order I - gamma dt J is tridiagonal plus the two
 # corner entries (p4, p7) and (p7, p4).
 RING = (0, 1, 2, 3, 7, 4, 5, 8, 6)
-FULL_CHECK_STEPS = 8  # steps between Newton iterations run to the tolerance (integrate)
+FULL_CHECK_STEPS = 16  # steps between Newton iterations run to the tolerance (integrate)
 
 
 @njit(cache=True)
@@ -505,8 +505,8 @@ def integrate(y0: NDArray[np.float64], t0: float, dt: float, n_steps: int, vd_gr
     total_iter = 0
     # Newton's convergence is quadratic, |dz_k+1| ~ c |dz_k|^2: c is measured whenever a step
     # iterates twice or more (at least every FULL_CHECK_STEPS steps), and a first correction
-    # whose predicted next one is below tol / 10 is accepted without the iteration that would
-    # only confirm it (Hairer & Wanner's test on the estimated remaining error, Solving ODEs
+    # whose predicted next one is below tol is accepted without the iteration that would only
+    # confirm it (Hairer & Wanner's test on the estimated remaining error, Solving ODEs
     # II, IV.8, with the quadratic rate in place of the linear one)
     c_quad = -1.0  # [1/Pa]; < 0: not measured yet
     k_out = 0
@@ -543,7 +543,7 @@ def integrate(y0: NDArray[np.float64], t0: float, dt: float, n_steps: int, vd_gr
                     dmax = abs(r[i])
             if _it > 0 and d_prev > 0.0:
                 c_quad = dmax / (d_prev * d_prev)
-            if dmax < tol or (_it == 0 and may_accept and 10.0 * c_quad * dmax * dmax < tol):
+            if dmax < tol or (_it == 0 and may_accept and c_quad * dmax * dmax < tol):
                 break
             d_prev = dmax
         # flows at the final iterate, linearised from the last evaluation (no extra call)
