@@ -151,17 +151,17 @@ class SensorStudyResult:
         return save_figure_atomic(fig, path)
 
 
-def _one_class(
+def _one_row(
     a: float,
+    feat: str,
     fs_records: pd.DataFrame,
     fleet_records: pd.DataFrame,
-    features: Sequence[str],
     hazard: tuple[float, float],
     phi_crit: float | None,
     config: Any,
     critical_spread: tuple[float, float],
-) -> tuple[list[dict[str, Any]], float]:
-    """The chain with a class-``a`` ΔP sensor: one row per feature, and the seconds it took."""
+) -> tuple[dict[str, Any], float]:
+    """The chain with a class-``a`` ΔP sensor on feature ``feat``: its row and its seconds."""
     import time
 
     from pcm_phm.features import FeatureModel
@@ -175,22 +175,19 @@ def _one_class(
     fleet_a = with_dp_accuracy(fleet_records, a, spec.accuracy_fs, "history_id")
     fm = FeatureModel.fit(fs_a)
     fs_feat, fleet_feat = with_features(fs_a, fm), with_features(fleet_a, fm)
-    rows: list[dict[str, Any]] = []
-    for feat in features:
-        pipe = Pipeline(fs_feat, feat, hazard, phi_crit, config, critical_spread)
-        summary = pipe.run(fleet_feat).summary()
-        row: dict[str, Any] = {
-            "accuracy_fs": a,
-            "accuracy_pct_fs": round(100.0 * a, 6),
-            "offset_std_pa": spec.with_accuracy(a).offset_std,
-            "feature": feat,
-        }
-        for key in FIGURES:
-            row[key] = summary.get(key)
-            if f"{key}_ci" in summary:
-                row[f"{key}_ci"] = summary[f"{key}_ci"]
-        rows.append(row)
-    return rows, round(time.perf_counter() - t0, 3)
+    pipe = Pipeline(fs_feat, feat, hazard, phi_crit, config, critical_spread)
+    summary = pipe.run(fleet_feat).summary()
+    row: dict[str, Any] = {
+        "accuracy_fs": a,
+        "accuracy_pct_fs": round(100.0 * a, 6),
+        "offset_std_pa": spec.with_accuracy(a).offset_std,
+        "feature": feat,
+    }
+    for key in FIGURES:
+        row[key] = summary.get(key)
+        if f"{key}_ci" in summary:
+            row[f"{key}_ci"] = summary[f"{key}_ci"]
+    return row, time.perf_counter() - t0
 
 
 def sensor_study(
@@ -235,10 +232,14 @@ def sensor_study(
     if not classes or any(not 0 < a <= 1 for a in classes):
         raise InputError("accuracies_fs", list(accuracies_fs), "fractions of full scale in (0, 1]")
     config = PipelineConfig(detector=detector, particles=int(particles), seed=int(seed))
-    n_workers = min(len(classes), workers if workers is not None else (os.cpu_count() or 1))
-    args = (fs_records, fleet_records, tuple(features), hazard, phi_crit, config, critical_spread)
-    done = list(fork_map(lambda a: _one_class(a, *args), classes, n_workers))
-    rows = [r for class_rows, _ in done for r in class_rows]
-    timings = {f"{100 * a:g}%FS": t for a, (_, t) in zip(classes, done, strict=True)}
+    # one task per class and feature, the noisiest class first: its particles' first passages
+    # run longest (the 1 % FS class took 85 s of the study's 97 s with F_co and F_AS together)
+    tasks = [(a, f) for a in reversed(classes) for f in features]
+    n_workers = min(len(tasks), workers if workers is not None else (os.cpu_count() or 1))
+    args = (fs_records, fleet_records, hazard, phi_crit, config, critical_spread)
+    results = fork_map(lambda t: _one_row(t[0], t[1], *args), tasks, n_workers)
+    done = dict(zip(tasks, results, strict=True))
+    rows = [done[(a, f)][0] for a in classes for f in features]
+    timings = {f"{100 * a:g}%FS": round(sum(done[(a, f)][1] for f in features), 3) for a in classes}
     base = default_params().sensors.dp_hp_filter.accuracy_fs
     return SensorStudyResult(rows, base, "development", int(particles), timings)
