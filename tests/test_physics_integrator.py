@@ -74,3 +74,43 @@ def test_rhs_jacobian_matches_central_differences() -> None:
         ym[j] -= h
         fd = (nw.rhs(0.001, yp, 0.0, 0.01, vd, P) - nw.rhs(0.001, ym, 0.0, 0.01, vd, P)) / (2 * h)
         assert np.allclose(jac[:, j], fd, rtol=1e-3, atol=1e-6 * np.max(np.abs(fd)))
+
+
+@pytest.mark.parametrize(("condition", "occlusion"), [("cruise", 0.3), ("hover", 0.9)])
+def test_newton_steps_accepted_after_one_correction_are_invisible_to_the_sensors(
+    condition: str, occlusion: float
+) -> None:
+    """Most steps take one Newton correction (its predicted successor below ``newton_tol_pa``),
+    one in 16 at least two (the quadratic rate's re-measurement). Against Newton iterated to a
+    1e-6 Pa correction on every step the pressures drift a little further than the tolerance
+    (up to ~220 Pa at the pump outlet's ripple peaks over 0.4 s, far below the ~600 Pa RMS time-step
+    error against Radau), but below every sensor's resolution: the two ΔP transducers' 10 Pa
+    and the supply-pressure transducer's 1 kPa."""
+    p = default_params()
+    dt = p.numerics.time_step_s
+    cond = get_condition(condition)
+    n = 4000
+    vd = demanded_speeds(cond, n * dt, dt, np.random.default_rng(5))
+    P = pack_parameters(
+        p, get_fluid(), cond.oil_temperature_mean_c, occlusion, cond.load_pressure_pa
+    )
+    y0 = initial_state(
+        p, P, float(np.sum(np.abs(vd[0]) * np.asarray(p.actuators.area_m2))) + 2.5e-5
+    )
+    fast = run_snapshot(P, y0, vd, dt, 1)
+    tight = P.copy()
+    tight[nw.P_NTOL] = 1e-6
+    ref = run_snapshot(tight, y0, vd, dt, 1)
+    assert 1.0 + 1.0 / nw.FULL_CHECK_STEPS <= fast.newton_iterations / n < 1.5
+    assert ref.newton_iterations / n > 2.0
+
+    def dev(a: str, b: str | None = None) -> float:
+        x = fast.channel(a) - (fast.channel(b) if b else 0.0)
+        y = ref.channel(a) - (ref.channel(b) if b else 0.0)
+        return float(np.max(np.abs(x - y)))
+
+    sens = p.sensors
+    assert dev("p2_pa", "p3_pa") < sens.dp_hp_filter.resolution
+    assert dev("p3_pa", "p4_pa") < sens.dp_orifice.resolution
+    for k in range(7):
+        assert dev(f"p{k + 1}_pa") < sens.supply_pressure.resolution, f"p{k + 1}"

@@ -23,7 +23,9 @@ theta' sec^2(theta) (1 - cos(phi_i)))``.
 The integrator (:func:`integrate`) is a fixed-step IMEX scheme: pressures and line flows by
 BDF2 (backward Euler on the first step) with Newton iterations on the analytic 9x9 Jacobian
 (to a correction below ``newton_tol_pa``, or one correction whose predicted successor, from the
-measured quadratic rate, is below it);
+measured quadratic rate, is below it: against Newton iterated to convergence the pressures then
+move by at most ~220 Pa over a snapshot, the filter ΔP by ~6 Pa, below every sensor's resolution
+and far below the time step's error);
 poppets, swashplate, actuators and reservoir by semi-implicit Euler (linear implicit in spring,
 damping and stop forces). :func:`rhs` is the same model as a plain ODE right-hand side for
 scipy's stiff solvers.
