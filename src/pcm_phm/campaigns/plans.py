@@ -688,11 +688,11 @@ def _flight_stop(
     least ``min_fh`` flown, and ``extra_fh_after_hazard`` plus two steps past the flight in which
     the captured debris reaches the occlusion that ends a failing history (the hazard band's
     top, or ``phi_crit`` above it). Its snapshots, flights and end of life are then those of
-    the log flown to ``max_fh`` (tests/test_usage.py); the log before cost 10 % of a history's
-    time drawing ~3000 flights where ~1500 are read."""
+    the log flown to ``max_fh`` (tests/test_usage.py; the margin on ``v_end`` covers the
+    inverse's round-off). Flying to ``max_fh`` had drawn about twice the flights a history
+    reads, 10 % of its time."""
     cfg = plan.config
-    hazard_hi = max(float(plan.extra_manifest["hazard_phi"][1]), phi_crit)
-    v_end = debris_for_occlusion(hazard_hi, unit, debris) * (1.0 - 1e-9)  # (round-off margin)
+    v_end = debris_for_occlusion(_end_occlusion(plan, phi_crit), unit, debris) * (1.0 - 1e-9)
     after_fh = float(cfg.get("extra_fh_after_hazard", 0.0)) + 2.0 * float(cfg["step_fh"])
     reached_fh = [math.inf]
 
@@ -702,6 +702,12 @@ def _flight_stop(
         return t_fh >= min_fh and t_fh >= reached_fh[0] + after_fh
 
     return stop
+
+
+def _end_occlusion(plan: Plan, phi_crit: float) -> float:
+    """The occlusion past which a failing history ends [-]: the hazard band's top, or the
+    unit's own ``phi_crit`` when that is higher."""
+    return max(float(plan.extra_manifest["hazard_phi"][1]), phi_crit)
 
 
 def _healthy_end_fh(cfg: dict[str, Any], debris: DebrisModel) -> float:
@@ -799,7 +805,7 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
 
         usage, log = flown
         thermal = ThermalModel()
-    hazard_hi = max(float(plan.extra_manifest["hazard_phi"][1]), phi_crit)
+    hazard_hi = _end_occlusion(plan, phi_crit)
     if healthy:
         phi_h = np.zeros_like(phi_h)
         eol = math.nan
