@@ -12,8 +12,8 @@ import pytest
 from pcm_phm.api import assess_columns
 from pcm_phm.cli import main
 from pcm_phm.prognosis import isotonic
+from pcm_phm.prognosis.baselines import exponential_rul, fit_exponential
 from pcm_phm.records.assess import AssessConfig, assess_run
-from pcm_phm.records.baseline import exponential_rul, fit_exponential
 from pcm_phm.records.hi_model import block_means
 from pcm_phm.records.readers import RecordedRun
 

@@ -45,13 +45,26 @@ def test_leave_one_condition_out_subset_beats_baseline(tmp_path: Path) -> None:
     assert "validation" not in res and all(r["split"].startswith("loco") for r in res["runs"])
     v = res["loco"]
     assert v["n_detected"] == 6 == v["n_runs"] and v["undetected"] == []
-    m, b = v["method"], v["baseline"]
+    m, b = v["method"], v["baselines"]["exponential"]
     assert m["ra_lambda_0.5"] > 0.6
     assert m["ra_lambda_0.5"] > b["ra_lambda_0.5"] + 0.3
     assert m["mae_s"] < 0.5 * b["mae_s"]
-    for who in ("method", "baseline", "mean_life", "similarity"):
-        lo, hi = v[who]["ra_lambda_0.5_ci"]
-        assert lo <= v[who]["ra_lambda_0.5"] <= hi
+    assert m["ra_lambda"] > v["baselines"]["population_mean"]["ra_lambda"]
+    tables = {"method": m, **v["baselines"]}
+    assert set(tables) == {"method", "population_mean", "population_median", "similarity",
+                           "exponential"}  # fmt: skip
+    for who, s in tables.items():
+        for key in ("ra_lambda", "ra_lambda_0.5"):
+            lo, hi = s[f"{key}_ci"]
+            assert lo <= s[key] <= hi, (who, key)
+        # the headline is the mean of the three λ points, run by run
+        per_run = [r["baselines"][who] if who != "method" else r["method"] for r in res["runs"]]
+        assert s["ra_lambda"] == pytest.approx(np.mean([u["ra_lambda"] for u in per_run]))
+        for u in per_run:
+            three = [u[f"ra_lambda_{k}"] for k in ("0.25", "0.5", "0.75")]
+            assert u["ra_lambda"] == pytest.approx(np.mean(three))
+    assert np.isnan(v["baselines"]["population_mean"]["coverage_90"] or np.nan)
+    assert 0.0 <= v["baselines"]["similarity"]["coverage_90"] <= 1.0
     for run in res["runs"]:
         tr = run["trace"]
         assert np.all(np.array(tr["rul_p05_s"]) <= np.array(tr["rul_median_s"]))

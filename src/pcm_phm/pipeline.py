@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -129,11 +129,18 @@ class FleetResult:
     detection_summary: dict[str, Any]
     prognosis: PrognosisResult
     hazard: tuple[float, float]
+    baselines: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    baseline_predictions: Mapping[str, pd.DataFrame] = field(default_factory=dict, repr=False)
 
     def summary(self) -> dict[str, Any]:
-        """The feature's figures on the fleet: prognosis metrics and detection, each with ``_ci``."""
+        """The feature's figures on the fleet: prognosis metrics and detection, each with
+        ``_ci``, and the baselines' figures on the same predictions under ``baselines.<name>``
+        (when the chain ran with a training fleet)."""
         m = {k: v for k, v in self.prognosis.metrics.items() if k not in ("settings", "histories")}
-        return {**m, **self.detection_summary}
+        out = {**m, **self.detection_summary}
+        if self.baselines:
+            out["baselines"] = {k: dict(v) for k, v in self.baselines.items()}
+        return out
 
     def write(self, out: str | os.PathLike[str], figures: str | os.PathLike[str]) -> None:
         """The study layout: ``out/detection_<F>.json``, ``out/prognosis_<F>/`` (predictions,
@@ -152,6 +159,17 @@ class FleetResult:
         self.detection.plot(str(figs / f"detection_{f}.png"), history_id=hid)
         pdir = self.prognosis.to_dir(out_p / f"prognosis_{f}")
         self.measurement_model.save(pdir / "measurement_model.json")
+        if self.baseline_predictions:
+            import pandas as pd
+
+            from pcm_phm.io import atomic_path
+
+            table = pd.concat(
+                [t.assign(baseline=n) for n, t in self.baseline_predictions.items()],
+                ignore_index=True,
+            )
+            with atomic_path(pdir / "baselines.parquet") as tmp:
+                table.to_parquet(tmp, index=False)
         names = {
             "ra_vs_time": f"ra_time_{f}.png",
             "alpha_lambda": f"alpha_lambda_{f}.png",
@@ -186,7 +204,7 @@ class Pipeline:
         out of detection and prognosis, like the records outside the temperature window.
     """
 
-    STEPS = ("measurement_model", "detection", "prognosis")
+    STEPS = ("measurement_model", "detection", "prognosis", "baselines")
 
     def __init__(
         self,
@@ -301,18 +319,55 @@ class Pipeline:
             critical_spread=self.critical_spread, progress=progress, workers=workers,
         )  # fmt: skip
 
+    def baselines(
+        self,
+        fleet: pd.DataFrame,
+        prognosis: PrognosisResult,
+        training: pd.DataFrame,
+        leave_one_out: bool = False,
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Step ``baselines``: (figures, prediction tables) of every baseline of
+        :mod:`pcm_phm.pcm.baselines` at the prognosis' prediction rows, learnt on the
+        run-to-failure ``training`` fleet (its kept records, each history left out of its own
+        training set with ``leave_one_out``: the fleet is its own training set)."""
+        from pcm_phm.pcm.baselines import TrainingSet, baseline_summaries, fleet_baselines
+
+        mm = self.measurement_model
+        kept = fleet[~self.locked_out(fleet)]
+        train = TrainingSet.from_records(training[~self.locked_out(training)], self.feature, mm)
+        st = prognosis.metrics["settings"]
+        tables = fleet_baselines(
+            prognosis.predictions, kept, train, self.feature, mm, horizon_fh=st["horizon_fh"],
+            alpha=st["alpha"], alpha_ph=st["alpha_ph"], leave_one_out=leave_one_out,
+        )  # fmt: skip
+        m = prognosis.metrics
+        failing = sorted(
+            {int(h["history_id"]) for h in m["histories"]} | set(m["unprognosed_histories"])
+        )
+        from pcm_phm.pcm.prognosis import PrognosisSettings
+
+        settings = PrognosisSettings(**st)
+        summaries = baseline_summaries(
+            tables, settings, failing, m["undetected_histories"], m["n_histories_faulty"]
+        )
+        return summaries, tables
+
     def run(
         self,
         fleet: pd.DataFrame,
         progress: bool = False,
         step: Callable[[str, Callable[[], Any]], Any] | None = None,
         workers: int = 1,
+        training: pd.DataFrame | None = None,
+        leave_one_out: bool = False,
     ) -> FleetResult:
-        """The steps ``detection`` and ``prognosis`` on ``fleet`` (a testing feature table).
+        """The steps ``detection``, ``prognosis`` and (with a ``training`` fleet) ``baselines``
+        on ``fleet`` (a testing feature table).
 
         ``step(name, fn)`` runs each step's ``fn`` and returns its result (e.g. to time it); by
         default the steps just run. The prognosis runs in ``workers`` processes (the result
-        does not depend on it)."""
+        does not depend on it). ``training``: the run-to-failure fleet the baselines learn
+        from (``leave_one_out``: it is ``fleet`` itself; :meth:`baselines`)."""
         from pcm_phm.evaluation.summary import detection_summary
 
         def plain(name: str, fn: Callable[[], Any]) -> Any:
@@ -329,4 +384,12 @@ class Pipeline:
         summary["records_locked_out"] = int(locked.sum())
         if self.validator is not None:
             summary["records_untrusted"] = int(untrusted.sum())
-        return FleetResult(self.feature, self.measurement_model, det, summary, res, self.hazard)
+        figures: dict[str, Any] = {}
+        tables: dict[str, Any] = {}
+        if training is not None:
+            figures, tables = run(
+                "baselines", lambda: self.baselines(fleet, res, training, leave_one_out)
+            )
+        return FleetResult(
+            self.feature, self.measurement_model, det, summary, res, self.hazard, figures, tables
+        )

@@ -497,14 +497,19 @@ def run_study(
     local_workers = workers if workers is not None else (os.cpu_count() or 1)  # the prognosis'
 
     def fleet(name: str, records: pd.DataFrame, folder: Path, fig_dir: Path) -> dict[str, Any]:
-        """The frozen chain (feature model, detector, measurement models, prognosis) on a fleet."""
+        """The frozen chain (feature model, detector, measurement models, prognosis) on a fleet,
+        and the baselines on the same predictions, learnt on the development fleet (each of its
+        histories left out of its own training set when the fleet is the development one)."""
         summary: dict[str, Any] = {}
         for feat, pipe in pipelines.items():
 
             def timed(step: str, fn: Callable[[], Any], feat: str = feat) -> Any:
                 return stage(f"{name}_{step}_{feat}")(fn)
 
-            res = pipe.run(records, step=timed, workers=local_workers)
+            res = pipe.run(
+                records, step=timed, workers=local_workers, training=te_feat,
+                leave_one_out=records is te_feat,
+            )  # fmt: skip
             res.write(folder, fig_dir)
             summary[feat] = res.summary()
         return summary

@@ -271,10 +271,11 @@ class ValidationResult:
     Attributes
     ----------
     data : dict
-        JSON-ready: ``validation`` and ``loco`` summaries (``method``, ``baseline``,
-        ``mean_life``, ``similarity``: RA at λ 0.25/0.5/0.75 [-], α-λ pass rate [-],
-        ``coverage_90`` [-], ``mae_s`` [s], each with ``_ci``), per-run results under ``runs``,
-        ``elapsed_s`` [s].
+        JSON-ready: ``validation`` and ``loco`` summaries (``method`` and
+        ``baselines.<name>`` for the names of :data:`pcm_phm.records.phme20.BASELINES`:
+        ``ra_lambda`` (the headline) and RA at λ 0.25/0.5/0.75 [-], α-λ pass rates [-],
+        ``ra_mean_0.9``, ``ra_mean``, ``coverage_90`` [-], ``mae_s`` [s], each with ``_ci``),
+        per-run results under ``runs``, ``elapsed_s`` [s].
     """
 
     data: dict[str, Any]

@@ -177,9 +177,16 @@ def convergence(time: Any, metric: Any, t_start: float | None = None) -> float:
 
 
 def coverage(rul_true: Any, lower: Any, upper: Any) -> float:
-    """Share of predictions with lower ≤ r* ≤ upper (NaN if empty)."""
+    """Share of predictions with lower ≤ r* ≤ upper (NaN if empty).
+
+    A prediction whose bound is NaN issued no interval (a point predictor) and is left out; an
+    infinite upper bound (a censored distribution) is an interval that holds every r*.
+
+    >>> coverage([10.0, 20.0, 30.0], [5.0, 25.0, float("nan")], [15.0, float("inf"), 40.0])
+    0.5
+    """
     rt, lo, hi = _arr(rul_true, "rul_true"), _arr(lower, "lower"), _arr(upper, "upper")
-    ok = np.isfinite(rt)
+    ok = np.isfinite(rt) & ~np.isnan(lo) & ~np.isnan(hi)
     if not ok.any():
         return float("nan")
     return float(np.mean((lo[ok] <= rt[ok]) & (rt[ok] <= hi[ok])))

@@ -4,7 +4,8 @@ A prediction made at t with true RUL r* is scored by its relative accuracy on th
 its α-mass (the RUL distribution's mass within (1 ± α)·r*) and its prognostic-horizon mass
 (within ± α_PH·EoL of r*) (:func:`score_prediction`). A history's predictions give the Saxena
 metrics (:func:`history_metrics`): RA, CRA, α-λ (α = 0.2, λ = 0.5, β = 0.5), prognostic horizon,
-convergence of |r* − r̂| and the 50 %/90 % interval coverage; :func:`summarise` aggregates them
+convergence of |r* − r̂| and the 50 %/90 % interval coverage, and the λ-point figures of
+:mod:`pcm_phm.evaluation.lambdas` (``ra_lambda``, the headline); :func:`summarise` aggregates them
 over a fleet with 95 % intervals (:mod:`pcm_phm.evaluation.summary`). This module only scores:
 producing the predictions is the prognosis' job (:mod:`pcm_phm.pcm.prognosis`).
 """
@@ -18,11 +19,16 @@ import numpy as np
 import pandas as pd
 
 from pcm_phm.evaluation import metrics as M
+from pcm_phm.evaluation.lambdas import score_unit
 from pcm_phm.evaluation.summary import prognosis_summary
 from pcm_phm.prognosis.rul import RULDistribution
 
 if TYPE_CHECKING:
     from pcm_phm.pcm.prognosis import PrognosisSettings
+
+LAMBDA_FIGURES = ("ra_lambda", "alpha_lambda_pass_", "ra_mean_0.9", "mae_fh")
+"""Per-history figures taken from :func:`pcm_phm.evaluation.lambdas.score_unit` (its
+``ra_mean`` and ``coverage_90`` are this module's own, computed the same way)."""
 
 
 def score_prediction(
@@ -44,9 +50,12 @@ def history_metrics(pred: pd.DataFrame, settings: PrognosisSettings) -> dict[str
     rp = pred["rul_median_fh"].to_numpy(float)
     t_p = float(pred["detection_time_fh"].iloc[0])
     eol = float(pred["eol_fh"].iloc[0])
-    al = M.alpha_lambda(
-        t, pred["alpha_mass"].to_numpy(float), t_p, eol, settings.lam, settings.beta
-    )
+    mass = pred["alpha_mass"].to_numpy(float)
+    al = M.alpha_lambda(t, mass, t_p, eol, settings.lam, settings.beta)
+    at_lambdas = score_unit(
+        t, rt, rp, t_p, eol, alpha_mass=mass, lower=pred["rul_p05_fh"], upper=pred["rul_p95_fh"],
+        beta=settings.beta, alpha=settings.alpha,
+    )  # fmt: skip
     return {
         "history_id": int(pred["history_id"].iloc[0]),
         "detection_time_fh": t_p,
@@ -60,6 +69,7 @@ def history_metrics(pred: pd.DataFrame, settings: PrognosisSettings) -> dict[str
         "convergence_fh": M.convergence(t, np.abs(rt - rp), t_p),
         "coverage_50": M.coverage(rt, pred["rul_p25_fh"], pred["rul_p75_fh"]),
         "coverage_90": M.coverage(rt, pred["rul_p05_fh"], pred["rul_p95_fh"]),
+        **{k: v for k, v in at_lambdas.items() if k.startswith(LAMBDA_FIGURES)},
     }
 
 

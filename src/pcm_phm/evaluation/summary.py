@@ -26,6 +26,10 @@ Definitions (a PHM engineer's accounting: every failing unit counts)
   undetected history has no prediction at t_λ and *fails*. Clopper–Pearson interval (pass/fail of
   independent histories is binomial; the percentile bootstrap of a proportion collapses to a
   point at 0 or 1). ``alpha_lambda_pass_rate_prognosed`` is the share among prognosed histories.
+* ``ra_lambda`` (the headline), ``ra_lambda_<λ>``, ``ra_mean_0.9``, ``mae_fh``: the λ-point
+  figures of :mod:`pcm_phm.evaluation.lambdas`, means over the prognosed histories that have a
+  prediction at every t_λ (``n_histories_ra_lambda``), bootstrap intervals of the mean;
+  ``alpha_lambda_pass_rate_<λ>`` the α-λ pass rate at each λ (undetected histories fail).
 * ``ra_mean``, ``cra``, ``ph_mean_fh``, ``convergence``: means of the per-history figures over the
   *prognosed* histories (at least one prediction), with ``n_histories_prognosed`` and
   ``undetected_histories`` beside them: an undetected history has no predicted RUL to score, and
@@ -67,8 +71,26 @@ BOOTSTRAP_STREAMS: tuple[str, ...] = (
     "coverage_50_all",
     "coverage_90_all",
     "detection_degradation_median",
+    "ra_lambda",
+    "ra_lambda_0.25",
+    "ra_lambda_0.5",
+    "ra_lambda_0.75",
+    "ra_mean_0.9",
+    "mae_fh",
 )
-"""Figures with a bootstrap interval; the index is the figure's random stream."""
+"""Figures with a bootstrap interval; the index is the figure's random stream (new figures are
+appended, so that the intervals of the older ones stay as they were)."""
+
+LAMBDA_MEANS: tuple[str, ...] = (
+    "ra_lambda",
+    "ra_lambda_0.25",
+    "ra_lambda_0.5",
+    "ra_lambda_0.75",
+    "ra_mean_0.9",
+    "mae_fh",
+)
+"""Per-history λ-point figures (:mod:`pcm_phm.evaluation.lambdas`) averaged over the prognosed
+histories that have them (a history detected after some t_λ has no ``ra_lambda``)."""
 
 COVERAGE_BOUNDS: Mapping[str, tuple[str, str]] = {
     "coverage_50": ("rul_p25_fh", "rul_p75_fh"),
@@ -210,6 +232,17 @@ def prognosis_summary(
     for key, src in (("ra_mean", "ra_mean"), ("cra", "cra"), ("ph_mean_fh", "ph_fh")):
         out[key] = mean(src)
         out[f"{key}_ci"] = _ci(values(src), seed, key)
+    for key in LAMBDA_MEANS:
+        have = [float(per[h][key]) for h in sorted(per) if key in per[h]]
+        have = [v for v in have if math.isfinite(v)]
+        out[key] = float(np.mean(have)) if have else None
+        out[f"{key}_ci"] = _ci(have, seed, key)
+        if key == "ra_lambda":
+            out["n_histories_ra_lambda"] = len(have)
+    for lam_key in ("0.25", "0.5", "0.75"):
+        k_lam = sum(bool(p.get(f"alpha_lambda_pass_{lam_key}", False)) for p in per.values())
+        out[f"alpha_lambda_pass_rate_{lam_key}"] = _rate(k_lam, n_all)
+        out[f"alpha_lambda_pass_rate_{lam_key}_ci"] = _cp(k_lam, n_all)
     out["convergence"] = mean("convergence_fh")
     out["alpha_lambda_pass_rate"] = _rate(k_pass, n_all)
     out["alpha_lambda_pass_rate_ci"] = _cp(k_pass, n_all)
@@ -220,13 +253,18 @@ def prognosis_summary(
         for h in sorted(groups):
             g = groups[h]
             rt = g["rul_true_fh"].to_numpy(dtype=float)
-            ok = np.isfinite(rt)
+            ok = (
+                np.isfinite(rt)
+                & ~np.isnan(g[lo].to_numpy(float))
+                & ~np.isnan(g[hi].to_numpy(float))
+            )
             inside = (g[lo].to_numpy(dtype=float) <= rt) & (rt <= g[hi].to_numpy(dtype=float))
             units.append((int((inside & ok).sum()), int(ok.sum())))
         out[key] = _pooled(units)
         out[f"{key}_ci"] = _ci(units, seed, key, _pooled)
-        every = [float(per[h][key]) if h in per else 0.0 for h in failing_ids]
-        every = [v for v in every if math.isfinite(v)]
+        issued = any(math.isfinite(float(p[key])) for p in per.values())  # a point predictor
+        every = [float(per[h][key]) if h in per else 0.0 for h in failing_ids] if issued else []
+        every = [v for v in every if math.isfinite(v)]  # issues no interval: NaN
         out[f"{key}_all"] = float(np.mean(every)) if every else float("nan")
         out[f"{key}_all_ci"] = _ci(every, seed, f"{key}_all")
     return out

@@ -8,17 +8,12 @@ p_up − p_down > 20 psi; RUL r*(t) = t_EoL − t.
 - ``loco`` (leave one condition out): for each of the 6 training conditions, learn on the
   other 20 training runs and assess the 4 runs of the left-out condition.
 
-Each assessed run gives predictions from its detection time t_P on; at
-t_λ = t_P + λ(t_EoL − t_P), λ ∈ {0.25, 0.5, 0.75}, the first prediction at or after t_λ is
-scored (Saxena et al. 2010; :mod:`pcm_phm.evaluation.metrics`):
-
-- RA_λ = 1 − |r* − r̂|/r* with r̂ the RUL median,
-- α-λ (α = 0.2, β = 0.5): pass when the RUL distribution has mass ≥ β inside r*(1 ± α)
-  (for the point-valued baseline: when r̂ lies inside),
-- coverage_90: share of predictions t_P ≤ t < t_EoL whose 5-95 % interval holds r*,
-- MAE: mean |r̂ − r*| over the same predictions [s],
-- ra_mean: mean RA over the predictions t_P ≤ t ≤ t_P + 0.9(t_EoL − t_P) (RA is unbounded
-  below as r* → 0, so the last tenth is left out).
+Each assessed run gives predictions from its detection time t_P on, scored at Saxena's λ points
+t_λ = t_P + λ(t_EoL − t_P), λ ∈ {0.25, 0.5, 0.75}, by the one scoring of every RUL figure,
+:func:`pcm_phm.evaluation.lambdas.score_unit`: ``ra_lambda`` (the mean of RA at the three λ,
+the headline), RA at each λ, α-λ (α = 0.2, β = 0.5; for a point predictor: r̂ inside the cone),
+``ra_mean_0.9`` (mean RA up to λ = 0.9), ``ra_mean`` (over every prediction), the 90 % coverage
+and the MAE [s].
 
 The validation runs are a held-out test set: the model (:mod:`pcm_phm.records.hi_model`)
 and its settings were chosen by leave-one-condition-out on the training runs only
@@ -28,15 +23,17 @@ the online :class:`~pcm_phm.records.monitor.Monitor` (nothing at time t uses the
 Each summary figure has a 95 % interval over runs (``<metric>_ci``: bootstrap for means,
 Clopper–Pearson for the α-λ pass rates).
 
-Three baselines, on the same block means and at the same prediction times:
+Four baselines (:mod:`pcm_phm.prognosis.baselines`), on the same block means and at the same
+prediction times, under ``baselines.<name>`` with the method's keys:
 
-- ``baseline`` — the exponential extrapolation of :mod:`pcm_phm.records.baseline` (no training);
-- ``mean_life`` — the mean training life: r̂ = max(L̄ − (t − t_start), 0);
-- ``similarity`` — a Bayesian similarity model with priors from the training runs: each
-  training template Y_k (the HI model's, :func:`~pcm_phm.records.hi_model.fit_hi_prior`) run
-  at a constant speed s (log-normal prior of the HI model) is scored by the Gaussian likelihood
-  of the block means so far (the HI model's Student-t noise law); r̂ is the posterior
-  median of t_start + L_k/s − t (Wang et al., PHM 2008, with time-warped templates).
+- ``population_mean`` / ``population_median`` — the mean (median) training life minus the age,
+  r̂ = max(L̄ − (t − t_start), 0);
+- ``similarity`` — Bayesian similarity with priors from the training runs: each training template
+  Y_k (the HI model's, :func:`~pcm_phm.records.hi_model.fit_hi_prior`) run at a constant speed s
+  (log-normal prior of the HI model), weighed by the HI model's Student-t likelihood of the block
+  means so far; its RUL distribution is the posterior over (k, s) of t_start + L_k/s − t among the
+  pairs not yet failed (Wang et al., PHM 2008, with time-warped templates);
+- ``exponential`` — the exponential extrapolation of the block means (no training).
 """
 
 from __future__ import annotations
@@ -51,25 +48,33 @@ from typing import Any
 import numpy as np
 
 from pcm_phm.errors import InputError
-from pcm_phm.evaluation.intervals import bootstrap_ci, clopper_pearson
-from pcm_phm.evaluation.metrics import alpha_lambda, coverage, relative_accuracy
+from pcm_phm.evaluation.lambdas import (
+    ALPHA,
+    BETA,
+    LAMBDAS,
+    lambda_indices,
+    score_unit,
+    summarise_units,
+)
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.prognosis.baselines import exponential_rul, population_rul, similarity_distributions
+from pcm_phm.prognosis.rul import RULDistribution
 from pcm_phm.records.assess import AssessConfig, RunAssessment, assess_run, learn_prior
-from pcm_phm.records.baseline import exponential_rul
 from pcm_phm.records.hi_model import HIPrior
 from pcm_phm.records.readers import PSI_TO_PA, RecordedRun, load_phme20
 
-LAMBDAS = (0.25, 0.5, 0.75)
-ALPHA = 0.2
-BETA = 0.5
-RA_MEAN_UPTO = 0.9  # mean RA over t_P <= t <= t_P + 0.9 (t_EoL - t_P): RA blows up as r* -> 0
 # particles of the validation filter: the Monte-Carlo spread of the validation RA(0.5) over
 # seeds 0-2 is about ±0.01 with 1000 particles and about ±0.003 with 4000
 VALIDATION_PARTICLES = 4000
 DEFAULT_DATA_DIRS = ("../shared/data/phme20", "/work/shared/data/phme20")
-BASELINES = ("baseline", "mean_life", "similarity")
-SIMILARITY_SPEEDS = np.geomspace(0.4, 2.5, 121)
-"""Speed grid of the similarity baseline [-] (the training lives span a factor 1.6)."""
+BASELINES = ("population_mean", "population_median", "similarity", "exponential")
+"""The baselines beside the method (:mod:`pcm_phm.prognosis.baselines`), in the tables' order."""
+BASELINE_NAMES = {
+    "population_mean": "mean life of the training runs minus the age",
+    "population_median": "median life of the training runs minus the age",
+    "similarity": "Bayesian similarity: training templates at a constant speed",
+    "exponential": "exponential extrapolation dP = a + b exp(c t) of the data so far",
+}
 
 
 def find_data_dir(data_dir: str | os.PathLike[str] | None = None) -> Path:
@@ -90,63 +95,55 @@ def find_data_dir(data_dir: str | os.PathLike[str] | None = None) -> Path:
 
 def similarity_rul(
     prior: HIPrior, time: Any, dp_pa: Any, t_start: float, t_pred: Any, horizon: float
-) -> Any:
-    """RUL of the similarity baseline at each of ``t_pred`` from the block means (time, dP) with
-    time ≤ t_pred (see the module docstring) [time unit]."""
+) -> list[RULDistribution]:
+    """RUL distributions of the similarity baseline at each of ``t_pred`` from the block means
+    (time, dP) with time ≤ t_pred: :func:`pcm_phm.prognosis.baselines.similarity_distributions`
+    on the HI model's templates (dP = exp(Y_k)), its Student-t noise law and speed prior."""
     tpl = prior.templates
-    t = np.asarray(time, dtype=float)
-    z = np.asarray(dp_pa, dtype=float)
-    k_n, s_n = tpl.n_templates, SIMILARITY_SPEEDS.size
-    k = np.repeat(np.arange(k_n, dtype=np.intp), s_n)
-    spd = np.tile(SIMILARITY_SPEEDS, k_n)
-    u = spd[:, None] * (t - t_start)[None, :]  # (K*S, n)
-    level = tpl.level(np.repeat(k[:, None], t.size, axis=1).ravel(), u.ravel()).reshape(u.shape)
-    mean = np.exp(level)  # the HI model's measurement law: Student-t, sigma_a + sigma_rel dP
-    std = np.sqrt(prior.sigma_a_pa**2 + (prior.sigma_rel * mean) ** 2)
-    u2 = ((z[None, :] - mean) / std) ** 2
-    nu = prior.nu
-    nll = 0.5 * (nu + 1.0) * np.log1p(u2 / nu) + np.log(std)
-    sse = 2.0 * np.cumsum(nll, axis=1)
-    log_prior = -0.5 * ((np.log(spd) - prior.log_rate_mean) / prior.log_rate_std) ** 2
-    eol = t_start + tpl.lives[k] / spd
-    out = []
-    for tp in np.atleast_1d(np.asarray(t_pred, dtype=float)):
-        j = int(np.searchsorted(t, tp, side="right")) - 1
-        if j < 0:
-            out.append(float(horizon))
-            continue
-        logw = log_prior - 0.5 * sse[:, j]
-        w = np.exp(logw - logw.max())
-        rul = np.clip(eol - tp, 0.0, horizon)
-        order = np.argsort(rul)
-        cw = np.cumsum(w[order])
-        out.append(float(rul[order][np.searchsorted(cw, 0.5 * cw[-1])]))
-    return np.array(out)
+
+    def level(k: Any, u: Any) -> Any:
+        return np.exp(tpl.level(k, u))
+
+    return similarity_distributions(
+        level, tpl.lives, time, dp_pa, t_start, t_pred, sigma_a=prior.sigma_a_pa,
+        sigma_rel=prior.sigma_rel, nu=prior.nu, log_speed_mean=prior.log_rate_mean,
+        log_speed_std=prior.log_rate_std, horizon=horizon,
+    )  # fmt: skip
 
 
-def _point_scores(
-    t: Any, r_true: Any, pred: Any, t_p: float, eol: float, early: Any
+def _details(
+    t: Any, r_true: Any, med: Any, p05: Any, p95: Any, mass: Any, t_p: float, eol: float
 ) -> dict[str, Any]:
-    """RA at each λ, α-λ, MAE and mean RA of a point predictor (α-λ: inside the cone)."""
-    mass = ((pred >= r_true * (1 - ALPHA)) & (pred <= r_true * (1 + ALPHA))).astype(float)
+    """The prediction scored at each λ point (time, truth, median, 90 % band, α-mass)."""
     out: dict[str, Any] = {}
-    for lam in LAMBDAS:
-        al = alpha_lambda(t, mass, t_p, eol, lam=lam, beta=BETA)
-        i = al.index
+    for lam, i in zip(LAMBDAS, lambda_indices(t, t_p, eol), strict=True):
         out[f"{lam:g}"] = (
             None
             if i < 0
             else {
                 "t_s": float(t[i]),
                 "rul_true_s": float(r_true[i]),
-                "rul_pred_s": float(pred[i]),
-                "ra": float(relative_accuracy(r_true[i], pred[i])),
-                "alpha_lambda_pass": bool(al.passed),
+                "rul_median_s": float(med[i]),
+                "rul_p05_s": float(p05[i]),
+                "rul_p95_s": float(p95[i]),
+                "alpha_mass": float(mass[i]),
             }
         )
-    out["mae_s"] = float(np.mean(np.abs(pred - r_true)))
-    out["ra_mean"] = float(np.mean(relative_accuracy(r_true[early], pred[early])))
     return out
+
+
+def _distribution_scores(
+    dists: Sequence[RULDistribution | None], r_true: Any
+) -> tuple[Any, Any, Any, Any]:
+    """(median, p05, p95, α-mass) of each prediction's RUL distribution (NaN without one)."""
+    n = len(dists)
+    med, p05, p95, mass = (np.full(n, np.nan) for _ in range(4))
+    for i, (d, rt) in enumerate(zip(dists, r_true, strict=True)):
+        if d is None:
+            continue
+        p05[i], med[i], p95[i] = d.percentile([5.0, 50.0, 95.0])
+        mass[i] = d.prob_in(rt * (1 - ALPHA), rt * (1 + ALPHA))
+    return med, p05, p95, mass
 
 
 def score_run(
@@ -158,8 +155,10 @@ def score_run(
 ) -> dict[str, Any]:
     """Metrics of one assessed run, for the method and the baselines (see module docstring).
 
-    A run never detected before its end of life is listed (``detected: False``) and counts as
-    an α-λ failure in :func:`summarise`."""
+    Every predictor is scored by :func:`pcm_phm.evaluation.lambdas.score_unit` on the same
+    prediction times (the method's, from detection to the end of life). A run never detected
+    before its end of life is listed (``detected: False``) and counts as an α-λ failure in
+    :func:`summarise`."""
     eol = run.first_crossing(failure_dp_pa)
     t_p = result.detection_time
     out: dict[str, Any] = {
@@ -179,108 +178,86 @@ def score_run(
     t = result.time[sel]
     r_true = eol - t
     med = result.rul_median[sel]
+    p05, p95 = result.rul_p05[sel], result.rul_p95[sel]
     blocks = result.blocks
     assert blocks is not None
     t_start = float(run.time[0])
-    base = np.array(
-        [exponential_rul(blocks.time, blocks.dp_pa, float(tp), failure_dp_pa, horizon) for tp in t]
-    )
-    preds = {"baseline": base}
-    if prior is not None and prior.n_train > 0:
-        preds["mean_life"] = np.maximum(float(np.mean(prior.lives)) - (t - t_start), 0.0)
-        preds["similarity"] = similarity_rul(prior, blocks.time, blocks.dp_pa, t_start, t, horizon)
     dists = [d for d, s in zip(result.distributions, sel, strict=True) if s]
-    mass = np.array(
-        [
-            d.prob_in(rt * (1 - ALPHA), rt * (1 + ALPHA)) if d is not None else np.nan
-            for d, rt in zip(dists, r_true, strict=True)
-        ]
-    )
-    early = t <= t_p + RA_MEAN_UPTO * (eol - t_p)
-    method: dict[str, Any] = {}
-    for lam in LAMBDAS:
-        al = alpha_lambda(t, mass, t_p, eol, lam=lam, beta=BETA)
-        i = al.index
-        key = f"{lam:g}"
-        if i < 0:
-            method[key] = None
-            continue
-        method[key] = {
-            "t_s": float(t[i]),
-            "rul_true_s": float(r_true[i]),
-            "rul_median_s": float(med[i]),
-            "rul_p05_s": float(result.rul_p05[sel][i]),
-            "rul_p95_s": float(result.rul_p95[sel][i]),
-            "ra": float(relative_accuracy(r_true[i], med[i])),
-            "alpha_mass": float(mass[i]),
-            "alpha_lambda_pass": bool(al.passed),
-        }
-    method["coverage_90"] = coverage(r_true, result.rul_p05[sel], result.rul_p95[sel])
-    method["mae_s"] = float(np.mean(np.abs(med - r_true)))
-    method["ra_mean"] = float(np.mean(relative_accuracy(r_true[early], med[early])))
+    mass = _distribution_scores(dists, r_true)[3]
+    method = score_unit(
+        t, r_true, med, t_p, eol, alpha_mass=mass, lower=p05, upper=p95, unit="s", beta=BETA,
+        alpha=ALPHA,
+    )  # fmt: skip
+    method["at_lambda"] = _details(t, r_true, med, p05, p95, mass, t_p, eol)
     out["method"] = method
-    for name, pred in preds.items():
-        out[name] = _point_scores(t, r_true, pred, t_p, eol, early)
+    preds: dict[str, Any] = {
+        "exponential": np.array(
+            [
+                exponential_rul(blocks.time, blocks.dp_pa, float(tp), failure_dp_pa, horizon)
+                for tp in t
+            ]
+        )  # fmt: skip
+    }
+    baselines: dict[str, Any] = {"exponential": score_unit(t, r_true, preds["exponential"], t_p,
+                                                           eol, unit="s")}  # fmt: skip
+    if prior is not None and prior.n_train > 0:
+        for stat in ("mean", "median"):
+            name = f"population_{stat}"
+            preds[name] = population_rul(prior.lives, t - t_start, stat)
+            baselines[name] = score_unit(t, r_true, preds[name], t_p, eol, unit="s")
+        sim = similarity_rul(prior, blocks.time, blocks.dp_pa, t_start, t, horizon)
+        s_med, s_p05, s_p95, s_mass = _distribution_scores(sim, r_true)
+        preds["similarity"] = s_med
+        baselines["similarity"] = score_unit(
+            t, r_true, s_med, t_p, eol, alpha_mass=s_mass, lower=s_p05, upper=s_p95, unit="s"
+        )
+    out["baselines"] = baselines
     out["trace"] = {
         "time_s": t.tolist(),
         "rul_true_s": r_true.tolist(),
         "rul_median_s": med.tolist(),
-        "rul_p05_s": result.rul_p05[sel].tolist(),
-        "rul_p95_s": result.rul_p95[sel].tolist(),
+        "rul_p05_s": p05.tolist(),
+        "rul_p95_s": p95.tolist(),
         **{f"{name}_s": pred.tolist() for name, pred in preds.items()},
     }
     return out
 
 
 def summarise(runs: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any]:
-    """Means over runs of the method's and the baselines' metrics, each with its 95 % interval
-    over runs (``<metric>_ci``): seeded percentile bootstrap for means, Clopper–Pearson for the
-    α-λ pass rates.
+    """Means over runs of the method's and the baselines' figures, each with its 95 % interval
+    over runs (:func:`pcm_phm.evaluation.lambdas.summarise_units`: seeded percentile bootstrap
+    for means, Clopper–Pearson for the α-λ pass rates).
 
-    RA(λ) and the mean RA are over the runs detected before their end of life (their count is
-    ``n_detected``); the α-λ pass rates count an undetected run, or one without a prediction at
-    t_λ, as a failure (denominator ``n_runs``), and the undetected runs are listed in
-    ``undetected``.
+    RA figures are over the runs detected before their end of life (``n_detected``); the α-λ
+    pass rates count an undetected run, or one without a prediction at t_λ, as a failure
+    (denominator ``n_runs``), and the undetected runs are listed in ``undetected``. The
+    baselines are under ``baselines.<name>``, with the same keys as ``method``.
     """
     det = [r for r in runs if r.get("detected")]
+    n = len(runs)
     summary: dict[str, Any] = {
-        "n_runs": len(runs),
+        "n_runs": n,
         "n_detected": len(det),
         "undetected": [r["run"] for r in runs if not r.get("detected")],
     }
-    k = 0
-
-    def with_ci(s: dict[str, Any], key: str, values: list[float]) -> None:
-        nonlocal k
-        k += 1
-        s[key] = float(np.mean(values)) if values else None
-        s[f"{key}_ci"] = list(bootstrap_ci(values, seed=seed + k)) if values else None
-
-    for who in ("method", *BASELINES):
-        if not any(who in r for r in det):
-            continue
-        s: dict[str, Any] = {}
-        for lam in LAMBDAS:
-            key = f"{lam:g}"
-            vals = [r[who][key] for r in det if r[who].get(key) is not None]
-            with_ci(s, f"ra_lambda_{key}", [v["ra"] for v in vals])
-            n_pass = sum(bool(v["alpha_lambda_pass"]) for v in vals)
-            # undetected (or no prediction at t_λ): an α-λ failure; pass/fail of independent
-            # runs is binomial, so the exact Clopper-Pearson interval
-            rate_key = f"alpha_lambda_pass_rate_{key}"
-            s[rate_key] = n_pass / len(runs) if runs else None
-            s[f"{rate_key}_ci"] = list(clopper_pearson(n_pass, len(runs))) if runs else None
-        s["alpha_lambda_pass_rate"] = s["alpha_lambda_pass_rate_0.5"]
-        s["alpha_lambda_pass_rate_ci"] = s["alpha_lambda_pass_rate_0.5_ci"]
-        with_ci(s, "mae_s", [r[who]["mae_s"] for r in det])
-        with_ci(s, "ra_mean", [r[who]["ra_mean"] for r in det])
-        if who == "method":
-            with_ci(s, "coverage_90", [r[who]["coverage_90"] for r in det])
-        summary[who] = s
+    if det:
+        summary["method"] = _with_alias(summarise_units([r["method"] for r in det], n, seed, "s"))
+        names = [b for b in BASELINES if all(b in r["baselines"] for r in det)]
+        summary["baselines"] = {
+            b: _with_alias(summarise_units([r["baselines"][b] for r in det], n, seed, "s"))
+            for b in names
+        }
     summary["detection_fraction_median"] = (
         float(np.median([r["detection_fraction"] for r in det])) if det else None
     )
     return summary
+
+
+def _with_alias(s: dict[str, Any]) -> dict[str, Any]:
+    """The α-λ pass rate at λ = 0.5 also under the plain name (the fleet figures' name)."""
+    s["alpha_lambda_pass_rate"] = s["alpha_lambda_pass_rate_0.5"]
+    s["alpha_lambda_pass_rate_ci"] = s["alpha_lambda_pass_rate_0.5_ci"]
+    return s
 
 
 def _evaluate(
@@ -348,9 +325,7 @@ def validate_phme20(
         "method_name": (
             "particle filter, HI = dP following training-run templates on a learnt clock speed"
         ),
-        "baseline_name": "exponential extrapolation dP = a + b exp(c t) of the data so far",
-        "mean_life_name": "mean life of the training runs",
-        "similarity_name": "Bayesian similarity: training templates at a constant speed",
+        "baseline_names": BASELINE_NAMES,
     }
     val_runs = (
         _evaluate(valid, train, fail, config, prior_options, workers)
@@ -387,11 +362,13 @@ def format_table(result: dict[str, Any]) -> str:
     """A plain-text table of the summaries: the method beside the baselines, each figure with
     its 95 % bootstrap interval over runs."""
     rows = [
+        ("RA at lambda points (mean)", "ra_lambda", "{:.3f}"),
         ("RA(lambda=0.25)", "ra_lambda_0.25", "{:.3f}"),
         ("RA(lambda=0.5)", "ra_lambda_0.5", "{:.3f}"),
         ("RA(lambda=0.75)", "ra_lambda_0.75", "{:.3f}"),
         ("alpha-lambda pass (0.5)", "alpha_lambda_pass_rate_0.5", "{:.2f}"),
-        ("mean RA after detection", "ra_mean", "{:.3f}"),
+        ("mean RA up to lambda=0.9", "ra_mean_0.9", "{:.3f}"),
+        ("mean RA, every prediction", "ra_mean", "{:.3f}"),
         ("90% coverage", "coverage_90", "{:.2f}"),
         ("MAE [s]", "mae_s", "{:.1f}"),
     ]
@@ -400,21 +377,22 @@ def format_table(result: dict[str, Any]) -> str:
         if split not in result:
             continue
         s = result[split]
-        who = [w for w in ("method", *BASELINES) if w in s]
+        tables = {"method": s.get("method", {}), **s.get("baselines", {})}
+        who = [w for w in ("method", *BASELINES) if w in tables]
         lines.append(
             f"{split} ({s['n_detected']}/{s['n_runs']} runs detected, detection at "
             f"{_fmt(s['detection_fraction_median'], '{:.2f}')} of life, median; "
             "95 % intervals over runs)"
         )
-        lines.append(f"  {'metric':<26}" + "".join(f"{w:>24}" for w in who))
+        lines.append(f"  {'metric':<26}" + "".join(f"{w:>26}" for w in who))
         for label, key, fmt in rows:
             cells = []
             for w in who:
-                v, ci = s[w].get(key), s[w].get(f"{key}_ci")
+                v, ci = tables[w].get(key), tables[w].get(f"{key}_ci")
                 cell = _fmt(v, fmt)
                 if v is not None and ci is not None:
                     cell += f" [{fmt.format(ci[0])}, {fmt.format(ci[1])}]"
-                cells.append(f"{cell:>24}")
+                cells.append(f"{cell:>26}")
             lines.append(f"  {label:<26}" + "".join(cells))
     return "\n".join(lines)
 
@@ -446,7 +424,7 @@ def plot_validation(result: dict[str, Any], path: str | os.PathLike[str]) -> Non
         ax.plot(t, rt, "k", lw=1.2, label="true RUL")
         ax.fill_between(t, tr["rul_p05_s"], tr["rul_p95_s"], color="C0", alpha=0.3, label="PF 90 %")
         ax.plot(t, tr["rul_median_s"], "C0", lw=1.2, label="PF median")
-        ax.plot(t, tr["baseline_s"], "C3--", lw=1.0, label="exp. baseline")
+        ax.plot(t, tr["exponential_s"], "C3--", lw=1.0, label="exp. baseline")
         if "similarity_s" in tr:
             ax.plot(t, tr["similarity_s"], "C2:", lw=1.2, label="similarity")
         ax.set_ylim(0, 1.6 * float(rt.max()))

@@ -1,0 +1,267 @@
+"""The baselines of a fleet's prognosis: the same prediction times, the same scoring.
+
+The method's predictions (:func:`pcm_phm.pcm.prognosis.prognose_database`) are made at each
+detected history's measurement times from its detection to its end of life. Every baseline of
+:mod:`pcm_phm.prognosis.baselines` predicts at exactly those (history, time) rows, from the
+same records (the ones the chain keeps: inside the oil-temperature window, trusted), and is
+scored by the same :func:`pcm_phm.evaluation.scoring.summarise` (λ-point headline, α-λ,
+coverage where the baseline issues an interval). The training set is a run-to-failure fleet:
+the development fleet for the evaluation fleet, and the development fleet itself, leaving each
+history out of its own training set, for the development figures.
+
+The health indicator every baseline reads is the degradation the feature says, d̂(t): the
+records of a time brought to the reference operating condition by the measurement model's
+covariates (sensor readings only), averaged, and inverted through the feature-selection
+database's mean curve μ(d) (:meth:`~pcm_phm.prognosis.MeasurementModel.invert`); failure is
+d̂ = 1 (the critical occlusion).
+
+- ``population_mean`` / ``population_median``: the training lives' mean / median minus the age;
+- ``similarity``: the training histories' d̂ curves as templates (Bayesian similarity, its RUL
+  distribution the posterior over template and speed), noise σ² = σ_a² + (σ_rel·d̂)² fitted on
+  the training residuals about their templates (:func:`fit_indicator_noise`);
+- ``exponential``: d̂(t) so far fitted by a + b·exp(c t) and extrapolated to 1.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pcm_phm.errors import InputError
+from pcm_phm.evaluation import metrics as M
+from pcm_phm.evaluation.scoring import summarise
+from pcm_phm.prognosis import MeasurementModel
+from pcm_phm.prognosis.baselines import (
+    CurveTemplates,
+    exponential_rul,
+    population_rul,
+    similarity_distributions,
+)
+from pcm_phm.prognosis.rul import RULDistribution
+
+BASELINES: tuple[str, ...] = ("population_mean", "population_median", "similarity", "exponential")
+"""The fleet baselines, in the tables' order."""
+
+NOISE_NU = 4.0
+"""Student-t ν of the similarity likelihood [-]: heavy tails for the snapshots whose operating
+condition the covariates explain badly (the PHME20 HI model's value; not tuned)."""
+
+PREDICTION_COLUMNS: tuple[str, ...] = (
+    "history_id", "time_fh", "rul_true_fh", "rul_median_fh", "rul_p05_fh", "rul_p25_fh",
+    "rul_p75_fh", "rul_p95_fh", "ra", "alpha_mass", "ph_mass", "detection_time_fh", "eol_fh",
+)  # fmt: skip
+"""Columns of a baseline's prediction table (the method's scoring columns; the bounds are NaN
+for a point predictor, which issues no interval)."""
+
+
+def indicator(records: pd.DataFrame, feature: str, mm: MeasurementModel) -> pd.DataFrame:
+    """d̂ per (history, time): the records' feature values at the reference condition, averaged
+    per time and inverted through μ(d) (module docstring). Columns ``history_id``, ``time_fh``,
+    ``hi``; rows sorted by history and time; records with a non-finite feature left out."""
+    z = records[feature].to_numpy(dtype=float)
+    keep = np.isfinite(z)
+    rec = records.loc[keep]
+    if mm.covariates is not None:
+        missing = [c for c in mm.covariates.columns if c not in rec.columns]
+        if missing:
+            raise InputError("records", f"missing covariate columns {missing}", "testing columns")
+        z_ref = mm.adjust(z[keep], rec[list(mm.covariates.columns)])
+    else:
+        z_ref = z[keep]
+    frame = pd.DataFrame(
+        {"history_id": rec["history_id"].to_numpy(), "time_fh": rec["time_fh"].to_numpy(float),
+         "z": z_ref}
+    )  # fmt: skip
+    g = frame.groupby(["history_id", "time_fh"], sort=True)["z"].mean().reset_index()
+    g["hi"] = mm.invert(g["z"].to_numpy(dtype=float))
+    return g[["history_id", "time_fh", "hi"]]
+
+
+@dataclass(frozen=True)
+class TrainingSet:
+    """The run-to-failure histories a baseline learns from: each one's d̂ curve and life."""
+
+    ids: np.ndarray  # (K,)
+    curves: tuple[tuple[np.ndarray, np.ndarray, float], ...]  # (age [fh], d̂ [-], life [fh])
+
+    @classmethod
+    def from_records(cls, records: pd.DataFrame, feature: str, mm: MeasurementModel) -> TrainingSet:
+        """The failing histories of ``records`` with a known end of life (``eol_fh`` finite)."""
+        faulty = records.loc[~records["healthy"].astype(bool)]
+        eol = faulty.groupby("history_id", sort=True)["eol_fh"].first()
+        eol = eol[np.isfinite(eol.to_numpy(dtype=float))]
+        hi = indicator(faulty[faulty["history_id"].isin(eol.index)], feature, mm)
+        curves = []
+        ids = []
+        for _, g in hi.groupby("history_id", sort=True):
+            hid = int(g["history_id"].iloc[0])
+            ids.append(hid)
+            curves.append(
+                (g["time_fh"].to_numpy(float), g["hi"].to_numpy(float), float(eol.loc[hid]))
+            )
+        if not curves:
+            raise InputError("training", "no failing history", "a run-to-failure fleet")
+        return cls(np.asarray(ids), tuple(curves))
+
+    def without(self, history_id: int) -> TrainingSet:
+        """The set without ``history_id`` (leave one out); itself if it is not in the set."""
+        keep = self.ids != int(history_id)
+        if keep.all():
+            return self
+        return TrainingSet(
+            self.ids[keep], tuple(c for c, k in zip(self.curves, keep, strict=True) if k)
+        )
+
+    @property
+    def lives(self) -> np.ndarray:
+        return np.array([c[2] for c in self.curves])
+
+
+def fit_indicator_noise(templates: CurveTemplates, training: TrainingSet) -> tuple[float, float]:
+    """(σ_a, σ_rel) of d̂ about the templates: least squares of the squared residuals on
+    σ_a² + σ_rel²·Y² over the training histories' points before their end of life (each on its
+    own template); both ≥ 0, σ_a at least 1e-3 [-]."""
+    e2, y2 = [], []
+    for k, (age, hi, life) in enumerate(training.curves):
+        pre = age < life
+        y = templates.level(np.full(int(pre.sum()), k, dtype=np.intp), age[pre])
+        e2.append((hi[pre] - y) ** 2)
+        y2.append(y**2)
+    e = np.concatenate(e2)
+    y = np.concatenate(y2)
+    ok = np.isfinite(e) & np.isfinite(y)
+    a = np.column_stack([np.ones(int(ok.sum())), y[ok]])
+    coef, *_ = np.linalg.lstsq(a, e[ok], rcond=None)
+    s_a2, s_r2 = max(float(coef[0]), 0.0), max(float(coef[1]), 0.0)
+    if s_a2 == 0.0 and s_r2 == 0.0:
+        s_a2 = float(np.mean(e[ok]))
+    return max(math.sqrt(s_a2), 1e-3), math.sqrt(s_r2)
+
+
+def _distribution_row(d: RULDistribution, r_true: float, eol: float, alpha: float,
+                      alpha_ph: float) -> dict[str, float]:  # fmt: skip
+    p05, p25, p50, p75, p95 = d.percentile([5.0, 25.0, 50.0, 75.0, 95.0])
+    return {
+        "rul_median_fh": float(p50), "rul_p05_fh": float(p05), "rul_p25_fh": float(p25),
+        "rul_p75_fh": float(p75), "rul_p95_fh": float(p95),
+        "alpha_mass": d.prob_in(r_true * (1 - alpha), r_true * (1 + alpha)),
+        "ph_mass": d.prob_in(r_true - alpha_ph * eol, r_true + alpha_ph * eol),
+    }  # fmt: skip
+
+
+def _point_row(r_pred: float, r_true: float, eol: float, alpha: float,
+               alpha_ph: float) -> dict[str, float]:  # fmt: skip
+    nan = float("nan")
+    inside = r_true * (1 - alpha) <= r_pred <= r_true * (1 + alpha)
+    near = abs(r_pred - r_true) <= alpha_ph * eol
+    return {
+        "rul_median_fh": float(r_pred), "rul_p05_fh": nan, "rul_p25_fh": nan, "rul_p75_fh": nan,
+        "rul_p95_fh": nan, "alpha_mass": float(inside), "ph_mass": float(near),
+    }  # fmt: skip
+
+
+def fleet_baselines(
+    predictions: pd.DataFrame,
+    records: pd.DataFrame,
+    training: TrainingSet,
+    feature: str,
+    mm: MeasurementModel,
+    *,
+    horizon_fh: float,
+    alpha: float = 0.2,
+    alpha_ph: float = 0.1,
+    leave_one_out: bool = False,
+    names: Sequence[str] = BASELINES,
+) -> dict[str, pd.DataFrame]:
+    """Each baseline's prediction table (:data:`PREDICTION_COLUMNS`) at the method's rows.
+
+    Parameters
+    ----------
+    predictions : DataFrame
+        The method's predictions (``history_id``, ``time_fh``, ``rul_true_fh``,
+        ``detection_time_fh``, ``eol_fh``): the rows every baseline predicts.
+    records : DataFrame
+        The fleet's records the chain keeps (the feature and covariate columns).
+    training : TrainingSet
+        The run-to-failure histories the baselines learn from.
+    horizon_fh : float
+        Longest RUL [fh]; later failures are censored (the method's horizon).
+    leave_one_out : bool
+        ``training`` holds the fleet itself: each history is left out of its own training set.
+    """
+    unknown = [n for n in names if n not in BASELINES]
+    if unknown:
+        raise InputError("names", unknown, f"baselines among {list(BASELINES)}")
+    out: dict[str, list[dict[str, Any]]] = {n: [] for n in names}
+    if not len(predictions):
+        return {n: pd.DataFrame(columns=list(PREDICTION_COLUMNS)) for n in names}
+    hi = indicator(records[records["history_id"].isin(predictions["history_id"].unique())],
+                   feature, mm)  # fmt: skip
+    his = {int(g["history_id"].iloc[0]): g for _, g in hi.groupby("history_id", sort=True)}
+    shared = _Learnt(training) if not leave_one_out else None
+    for _, rows in predictions.groupby("history_id", sort=True):
+        hid = int(rows["history_id"].iloc[0])
+        learnt = shared if shared is not None else _Learnt(training.without(hid))
+        g = his.get(hid)
+        t_obs = g["time_fh"].to_numpy(float) if g is not None else np.zeros(0)
+        z_obs = g["hi"].to_numpy(float) if g is not None else np.zeros(0)
+        t_pred = rows["time_fh"].to_numpy(float)
+        r_true = rows["rul_true_fh"].to_numpy(float)
+        eol = float(rows["eol_fh"].iloc[0])
+        t_det = float(rows["detection_time_fh"].iloc[0])
+        keys = {"history_id": hid, "detection_time_fh": t_det, "eol_fh": eol}
+        sims: list[RULDistribution] = []
+        if "similarity" in names:
+            sims = similarity_distributions(
+                learnt.templates.level, learnt.templates.lives, t_obs, z_obs, 0.0, t_pred,
+                sigma_a=learnt.noise[0], sigma_rel=learnt.noise[1], nu=NOISE_NU,
+                log_speed_std=learnt.log_speed_std, horizon=horizon_fh,
+            )  # fmt: skip
+        for i, (tp, rt) in enumerate(zip(t_pred, r_true, strict=True)):
+            base = {**keys, "time_fh": float(tp), "rul_true_fh": float(rt)}
+            for name in names:
+                if name == "similarity":
+                    row = _distribution_row(sims[i], rt, eol, alpha, alpha_ph)
+                elif name == "exponential":
+                    r = exponential_rul(t_obs, z_obs, float(tp), 1.0, horizon_fh)
+                    row = _point_row(r, rt, eol, alpha, alpha_ph)
+                else:
+                    stat = name.removeprefix("population_")
+                    r = float(population_rul(learnt.lives, tp, stat)[()])
+                    row = _point_row(r, rt, eol, alpha, alpha_ph)
+                row["ra"] = float(M.relative_accuracy(rt, row["rul_median_fh"]))
+                out[name].append({**base, **row})
+    return {n: pd.DataFrame(out[n], columns=list(PREDICTION_COLUMNS)) for n in names}
+
+
+class _Learnt:
+    """What the baselines learn from a training set: lives, templates, noise, speed prior."""
+
+    def __init__(self, training: TrainingSet) -> None:
+        self.lives = training.lives
+        self.templates = CurveTemplates.from_curves(training.curves, failure=1.0)
+        self.noise = fit_indicator_noise(self.templates, training)
+        spread = float(np.std(np.log(self.lives))) if self.lives.size > 1 else 0.3
+        self.log_speed_std = max(spread, 0.05)
+
+
+def baseline_summaries(
+    tables: Mapping[str, pd.DataFrame],
+    settings: Any,
+    failing: Sequence[int],
+    undetected: Sequence[int],
+    n_faulty: int,
+) -> dict[str, dict[str, Any]]:
+    """Each baseline's fleet figures, by the method's own scoring
+    (:func:`pcm_phm.evaluation.scoring.summarise`; without its ``settings`` and per-history
+    lists)."""
+    out = {}
+    for name, table in tables.items():
+        s = summarise(table, settings, failing, undetected, n_faulty)
+        out[name] = {k: v for k, v in s.items() if k not in ("settings", "histories")}
+    return out
