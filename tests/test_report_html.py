@@ -28,7 +28,7 @@ from pcm_phm.report.html import (
     png_size,
     timing_rows,
 )
-from pcm_phm.report.sample import STAGE_FIGURES, sample_metrics, write_sample_study
+from pcm_phm.report.sample import OWN_FIGURES, STAGE_FIGURES, sample_metrics, write_sample_study
 
 
 class _Images(HTMLParser):
@@ -77,7 +77,7 @@ def test_report_figure_names_are_unique_pngs() -> None:
 def test_every_image_points_to_an_existing_png(sample_study: Path) -> None:
     page = _parse(sample_study / "report.html")
     present = {k for k in STAGE_FIGURES if k not in ("ra_F_AS", "prognosis_F_co")}
-    present |= {"results_vs_paper", "ranking_scores"}
+    present |= set(OWN_FIGURES)
     assert sorted(page.srcs) == sorted(f"figures/{REPORT_FIGURES[k]}" for k in present)
     for src in page.srcs:
         assert not src.startswith(("/", "file:"))  # relative paths only
@@ -202,7 +202,7 @@ def test_invalid_json_and_ranking_are_input_errors(tmp_path: Path) -> None:
 
 def test_minimal_study_renders_with_nulls_and_without_optional_files(tmp_path: Path) -> None:
     features = {f: dict.fromkeys(REQUIRED_FEATURE_KEYS) for f in FEATURES}
-    features["F_co"]["ra_mean"] = 0.9
+    features["F_co"]["ra_lambda"] = 0.93
     _write_metrics(tmp_path, {"features": features, "config": {"quick": True}})
     out = render_report(tmp_path)
     text = " ".join(" ".join(_parse(out).text).split())
@@ -227,18 +227,19 @@ def test_autoescape_of_user_strings(tmp_path: Path) -> None:
 
 def test_goal_marks_follow_the_bounds() -> None:
     co = GOALS["F_co"]
-    assert co["ra_mean"].check(0.85) is True and co["ra_mean"].check(0.8499) is False
-    assert GOALS["F_AS"]["ra_mean"].check(0.80) is True
+    assert co["ra_lambda"].check(0.92) is True and co["ra_lambda"].check(0.9199) is False
+    assert GOALS["F_AS"]["ra_lambda"].check(0.92) is True
+    assert "ra_mean" not in co  # unbounded below as r* -> 0: shown, never a goal
     det = co["detection_degradation_median"]
     assert det.check(0.2999) is True and det.check(0.30) is False  # strictly below 30 %
     far = co["false_alarm_rate_upper95"]  # issue 9: the one-sided 95 % upper bound ≤ 5 %
     assert far.check(0.0495) is True and far.check(0.0501) is False
-    # F_co's RA also needs the lower end of its interval at 80 % (when the interval is known)
-    ra = co["ra_mean"]
-    assert ra.check(0.86, [0.80, 0.9]) is True and ra.check(0.86, [0.799, 0.9]) is False
-    assert ra.check(0.84, [0.81, 0.9]) is False and ra.check(0.86, None) is True
-    assert GOALS["F_AS"]["ra_mean"].check(0.81, [0.7, 0.9]) is True  # no interval goal
-    assert ra.text == "≥ 85 %, lower end ≥ 80 %"
+    # the headline also needs the lower end of its interval at 88 % (when the interval is known)
+    ra = co["ra_lambda"]
+    assert ra.check(0.93, [0.88, 0.95]) is True and ra.check(0.93, [0.879, 0.95]) is False
+    assert ra.check(0.91, [0.89, 0.95]) is False and ra.check(0.93, None) is True
+    assert GOALS["F_AS"]["ra_lambda"].check(0.93, [0.87, 0.95]) is False
+    assert ra.text == "≥ 92 %, lower end ≥ 88 %"
     cov = co["coverage_90"]
     assert [cov.check(v) for v in (0.849, 0.85, 0.9, 0.95, 0.951)] == [
         False,
@@ -254,14 +255,14 @@ def test_goal_marks_follow_the_bounds() -> None:
 def test_goal_summary_counts_by_hand() -> None:
     features = {
         "F_co": {
-            "ra_mean": 0.9,
+            "ra_lambda": 0.93,
             "detection_degradation_median": 0.35,
             "false_alarm_rate_upper95": 0.049,
             "alpha_lambda_pass_rate": None,
             "coverage_90": 0.9,
         },
         "F_AS": {
-            "ra_mean": 0.79,
+            "ra_lambda": 0.91,
             "detection_degradation_median": 0.1,
             "false_alarm_rate_upper95": 0.06,
             "alpha_lambda_pass_rate": 0.95,
@@ -270,8 +271,8 @@ def test_goal_summary_counts_by_hand() -> None:
     }
     # F_co: ra ✔, det ✘, far ✔, α-λ n/a, cov ✔; F_AS: ra ✘, det ✔, far ✘, α-λ ✔, cov ✘
     assert goal_summary(features) == {"met": 5, "missed": 4, "unavailable": 1, "total": 10}
-    # an RA interval whose lower end misses 80 % turns F_co's RA into a miss
-    features["F_co"]["ra_mean_ci"] = [0.78, 0.95]
+    # an RA interval whose lower end misses 88 % turns F_co's RA into a miss
+    features["F_co"]["ra_lambda_ci"] = [0.87, 0.95]
     assert goal_summary(features) == {"met": 4, "missed": 5, "unavailable": 1, "total": 10}
 
 
@@ -303,16 +304,18 @@ def test_flatten_config_and_phme20_tables() -> None:
     assert flatten_config({"x": {"y": {"z": 1}}, "k": True}) == [("x.y.z", "1"), ("k", "true")]
     tables = phme20_tables(
         {
-            "validation": {"method": {"ra_lambda_0.5": 0.85}, "baseline": {"ra_lambda_0.5": 0.6}},
-            "loco": {"method": {"ra_lambda_0.5": 0.7}, "baseline": {"ra_lambda_0.5": 0.75}},
+            "validation": {"method": {"ra_lambda": 0.93}, "baselines": {
+                "exponential": {"ra_lambda": 0.6}}},
+            "loco": {"method": {"ra_lambda": 0.7}, "baselines": {
+                "exponential": {"ra_lambda": 0.75}}},
         }
-    )
+    )  # fmt: skip
     assert [t["title"] for t in tables] == ["PHME20 · validation", "PHME20 · loco"]
-    assert tables[0]["columns"] == ["method", "baseline"]
+    assert tables[0]["columns"] == ["method", "exponential"]
     assert [c.ok for c in tables[0]["rows"][0]["cells"]] == [True, None]
     assert [c.ok for c in tables[1]["rows"][0]["cells"]] == [False, None]
-    # above 80 % but not above the baseline: the goal is missed
-    beaten = phme20_tables({"method": {"ra_lambda_0.5": 0.82}, "baseline": {"ra_lambda_0.5": 0.9}})
+    # above 92 % but not above a baseline: the goal is missed
+    beaten = phme20_tables({"method": {"ra_lambda": 0.93}, "similarity": {"ra_lambda": 0.94}})
     assert beaten[0]["rows"][0]["cells"][0].ok is False
 
 
@@ -321,15 +324,15 @@ def test_phme20_tables_show_intervals_and_check_every_baseline() -> None:
         "n_runs": 8,
         "undetected": [],
         "method": {"ra_lambda_0.5": 0.83, "ra_lambda_0.5_ci": [0.79, 0.86]},
-        "baseline": {"ra_lambda_0.5": -7.6, "ra_lambda_0.5_ci": [-8.5, -6.7]},
+        "exponential": {"ra_lambda_0.5": -7.6, "ra_lambda_0.5_ci": [-8.5, -6.7]},
         "similarity": {"ra_lambda_0.5": 0.87, "ra_lambda_0.5_ci": [0.83, 0.91]},
     }
     (table,) = phme20_tables({"validation": summary})
-    assert table["columns"] == ["method", "baseline", "similarity"]
+    assert table["columns"] == ["method", "exponential", "similarity"]
     assert len(table["rows"]) == 1  # the _ci keys are shown in their cells, not as rows
     cells = table["rows"][0]["cells"]
     assert cells[0].ci == "[79.0, 86.0]" and cells[2].ci == "[83.0, 91.0]"
-    assert cells[0].ok is False  # above 80 % and the exponential baseline, below the similarity
+    assert cells[0].ok is False  # above the exponential baseline, below the similarity
     summary["similarity"]["ra_lambda_0.5"] = 0.80
     assert phme20_tables({"validation": summary})[0]["rows"][0]["cells"][0].ok is True
 
@@ -350,6 +353,7 @@ def test_own_figures_are_pngs_sized_like_figures(tmp_path: Path) -> None:
     written = make_report_figures(tmp_path)
     assert [p.name for p in written] == [
         REPORT_FIGURES["results_vs_paper"],
+        REPORT_FIGURES["baselines"],
         REPORT_FIGURES["ranking_scores"],
     ]
     for path in written:

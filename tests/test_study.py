@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from pcm_phm.cli import main
@@ -61,6 +62,44 @@ def test_quick_study_writes_metrics_for_both_features(quick_study: Path) -> None
     assert stages.index("evaluation_database") > stages.index("development_prognosis_F_AS")
     assert m["config"]["quick"] is True
     assert 0.8 < m["database"]["phi_crit"] < 1.0
+
+
+def test_quick_study_beats_the_population_baseline_on_the_same_predictions(
+    quick_study: Path,
+) -> None:
+    """The λ-point headline beside every baseline; numeric floors on both fleets."""
+    m = json.loads((quick_study / "metrics.json").read_text())
+    for fleet in (m["features"], m["development"]["features"]):
+        for feat in ("F_co", "F_AS"):
+            s = fleet[feat]
+            base = s["baselines"]
+            assert set(base) == {"population_mean", "population_median", "similarity",
+                                 "exponential"}  # fmt: skip
+            for b in base.values():  # the same predictions, the same scoring
+                assert b["n_predictions"] == s["n_predictions"]
+                assert b["undetected_histories"] == s["undetected_histories"]
+            assert s["ra_lambda"] > 0.7, feat
+            assert s["ra_lambda"] > base["population_mean"]["ra_lambda"] + 0.1, feat
+            assert s["ra_lambda"] > base["exponential"]["ra_lambda"], feat
+            lo, hi = s["ra_lambda_ci"]
+            assert lo <= s["ra_lambda"] <= hi
+            assert base["exponential"]["coverage_90"] is None  # a point predictor
+    ph = m["phme20"]  # the quick study never reads the held-out validation runs
+    assert "validation" not in ph and {r["split"] for r in ph["runs"]} == {
+        "loco:small-0.400", "loco:small-0.425", "loco:large-0.400"}  # fmt: skip
+    assert ph["loco"]["method"]["ra_lambda"] > ph["loco"]["baselines"]["population_mean"][
+        "ra_lambda"]  # fmt: skip
+    html = (quick_study / "report.html").read_text()
+    assert 'id="baselines"' in html and "report_baselines.png" in html
+    assert (quick_study / "figures" / "report_baselines.png").stat().st_size > 1000
+    table = pd.read_parquet(quick_study / "prognosis_F_co" / "baselines.parquet")
+    pred = pd.read_parquet(quick_study / "prognosis_F_co" / "predictions.parquet")
+    for _, g in table.groupby("baseline"):
+        assert (
+            g[["history_id", "time_fh"]]
+            .reset_index(drop=True)
+            .equals(pred[["history_id", "time_fh"]].reset_index(drop=True))
+        )
 
 
 def test_two_fleets_own_seeds_and_files(quick_study: Path) -> None:

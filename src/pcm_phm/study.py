@@ -580,12 +580,14 @@ def run_study(
         def _ph() -> Any:
             from pcm_phm.records.phme20 import plot_validation, validate_phme20
 
+            # the quick study (the tests') never reads the held-out validation runs: it scores
+            # leave-one-condition-out on six training runs (two conditions of each size)
             quick = bool(cfg.get("quick"))
             res = validate_phme20(
                 pdir,
-                loco=not quick,
-                validation_samples=(13, 45) if quick else None,
-                training_samples=(1, 5, 9, 33, 37, 41) if quick else None,
+                loco=True,
+                validation=not quick,
+                training_samples=(1, 2, 5, 6, 33, 34) if quick else None,
                 workers=local_workers,
             )
             plot_validation(res, figs / "phme20.png")

@@ -82,7 +82,8 @@ def _run_paper_panel(
     )  # fmt: skip
     ax.bar([i + width / 2 for i in x], paper, width, label=paper_label, color=_COLOURS["paper"])
     for i, feature in enumerate(FEATURES):
-        goal = getattr(GOALS[feature][key], bound)
+        target = GOALS[feature].get(key)
+        goal = getattr(target, bound) if target is not None else None
         if goal is not None:
             ax.hlines(100.0 * goal, i - 0.45, i + 0.45, colors=_COLOURS["goal"], lw=2)
     ax.plot([], [], color=_COLOURS["goal"], lw=2, label="goal")
@@ -94,7 +95,8 @@ def _run_paper_panel(
 def plot_results_vs_paper(
     features: Mapping[str, Mapping[str, Any]], path: str | os.PathLike[str]
 ) -> Path:
-    """Bar chart: this run's mean RA [%] and median detection degradation [% of critical].
+    """Bar chart: this run's RA at the λ points [%] and median detection degradation [% of
+    critical].
 
     Bars for this run (the evaluation fleet of a study, with its 95 % interval as error bars)
     and for the paper per feature; the goals are red lines (RA: the issue's lower bound;
@@ -103,8 +105,8 @@ def plot_results_vs_paper(
     fig = Figure(figsize=(9.0, 3.6))
     ax_ra, ax_det = fig.subplots(1, 2)
     paper_ra = [100.0 * float(PAPER_REFERENCE[f]["ra_mean"].value or math.nan) for f in FEATURES]
-    _run_paper_panel(ax_ra, features, "ra_mean", paper_ra, "paper", "lower")
-    ax_ra.set_ylabel("mean RA [%]")
+    _run_paper_panel(ax_ra, features, "ra_lambda", paper_ra, "paper (average RA)", "lower")
+    ax_ra.set_ylabel("RA at the λ points [%]")
     ax_ra.set_ylim(0.0, 100.0)
     ax_ra.set_title("Relative accuracy")
     key = "detection_degradation_median"
@@ -166,6 +168,11 @@ def make_report_figures(study_dir: str | os.PathLike[str]) -> list[Path]:
     written = [
         plot_results_vs_paper(metrics["features"], figures_dir / REPORT_FIGURES["results_vs_paper"])
     ]
+    from pcm_phm.report.baselines import plot_baselines
+
+    side = plot_baselines(metrics, figures_dir / REPORT_FIGURES["baselines"])
+    if side is not None:
+        written.append(side)
     ranking_path = root / "ranking.json"
     if ranking_path.is_file():
         ranking = json.loads(ranking_path.read_text(encoding="utf-8"))

@@ -49,6 +49,7 @@ FEATURES: Final[tuple[str, ...]] = ("F_co", "F_AS")
 """The two features the study runs detection and prognosis with (seed §6)."""
 
 REQUIRED_FEATURE_KEYS: Final[tuple[str, ...]] = (
+    "ra_lambda",
     "ra_mean",
     "detection_degradation_median",
     "false_alarm_rate",
@@ -58,6 +59,8 @@ REQUIRED_FEATURE_KEYS: Final[tuple[str, ...]] = (
 """Keys every ``metrics.json`` → ``features.<name>`` object must hold (value may be null)."""
 
 RESULT_KEYS: Final[tuple[str, ...]] = (
+    "ra_lambda",
+    "ra_mean_0.9",
     "ra_mean",
     "detection_degradation_median",
     "detection_rate",
@@ -101,6 +104,8 @@ REPORT_FIGURES: Final[Mapping[str, str]] = MappingProxyType(
         "fault_confusion": "fault_confusion.png",
         # report stage itself (pcm_phm.report.figures), made from metrics.json / ranking.json
         "results_vs_paper": "report_results_vs_paper.png",
+        # the method beside every baseline, RA at the λ points (pcm_phm.report.baselines)
+        "baselines": "report_baselines.png",
         "ranking_scores": "report_ranking_scores.png",
     }
 )
@@ -186,7 +191,7 @@ GOALS: Final[Mapping[str, Mapping[str, Goal]]] = MappingProxyType(
     {
         "F_co": MappingProxyType(
             {
-                "ra_mean": Goal(lower=0.85, ci_lower=0.80),
+                "ra_lambda": Goal(lower=0.92, ci_lower=0.88),
                 "detection_degradation_median": Goal(upper=0.30, strict_upper=True),
                 "false_alarm_rate_upper95": Goal(upper=0.05),
                 "alpha_lambda_pass_rate": Goal(lower=0.90),
@@ -195,7 +200,7 @@ GOALS: Final[Mapping[str, Mapping[str, Goal]]] = MappingProxyType(
         ),
         "F_AS": MappingProxyType(
             {
-                "ra_mean": Goal(lower=0.80),
+                "ra_lambda": Goal(lower=0.92, ci_lower=0.88),
                 "detection_degradation_median": Goal(upper=0.30, strict_upper=True),
                 "false_alarm_rate_upper95": Goal(upper=0.05),
                 "alpha_lambda_pass_rate": Goal(lower=0.90),
@@ -204,9 +209,12 @@ GOALS: Final[Mapping[str, Mapping[str, Goal]]] = MappingProxyType(
         ),
     }
 )
-"""Issue 9's goals on the evaluation fleet per feature and metric (fractions [-]): issue 6's, with
-the F_co RA interval's lower end ≥ 80 % and the false-alarm rate's one-sided 95 % upper bound
-≤ 5 % (issue 6's ≤ 1 % needs ≥ 299 alarm-free healthy units to be shown at all)."""
+"""Goals on the evaluation fleet per feature and metric (fractions [-]): RA at the λ points ≥ 92 %
+with the interval's lower end ≥ 88 % (the headline since issue 22; the mean over every
+prediction, ``ra_mean``, is unbounded below as r* → 0 and is shown without a goal), detection
+below 30 % of critical, the false-alarm rate's one-sided 95 % upper bound ≤ 5 % (a rate ≤ 1 %
+needs ≥ 299 alarm-free healthy units to be shown at all), α-λ ≥ 90 %, 90 % coverage in
+85-95 %."""
 
 
 @dataclass(frozen=True)
@@ -246,8 +254,9 @@ PAPER_REFERENCE: Final[Mapping[str, Mapping[str, PaperValue]]] = MappingProxyTyp
 )
 """Seed paper §7–8: average RA 78.2 % (F_co) and 75.1 % (F_AS); detection below 40 % of critical."""
 
-PHME20_RA_GOAL: Final[Goal] = Goal(lower=0.80)
-"""Issues 6 and 9: RA(λ = 0.5) ≥ 80 % on the PHME20 validation runs, and above every baseline."""
+PHME20_RA_GOAL: Final[Goal] = Goal(lower=0.92)
+"""Issue 22: RA at the λ points ≥ 92 % on the PHME20 validation runs, and above every baseline
+at every λ."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -266,7 +275,9 @@ class MetricSpec:
 
 METRIC_SPECS: Final[Mapping[str, MetricSpec]] = MappingProxyType(
     {
-        "ra_mean": MetricSpec("Mean relative accuracy RA (after detection)", "percent"),
+        "ra_lambda": MetricSpec("RA at the λ points (mean of λ 0.25, 0.5, 0.75)", "percent"),
+        "ra_mean_0.9": MetricSpec("Mean RA of the predictions up to λ = 0.9", "percent"),
+        "ra_mean": MetricSpec("Mean RA of every prediction after detection", "percent"),
         "detection_degradation_median": MetricSpec(
             "Median degradation at detection", "percent_critical", higher_is_better=False
         ),
@@ -513,9 +524,10 @@ def _validate_features(
                 continue
             if not 0.0 <= number <= 1.0:  # rates and coverages are fractions, not percentages
                 raise InputError(f"{where}.{name}.{key}", value, "a fraction in [0, 1]")
-        ra = _as_number(summary.get("ra_mean"))
-        if ra is not None and ra > 1.0:
-            raise InputError(f"{where}.{name}.ra_mean", ra, "a fraction ≤ 1 (RA = 1 - |Δr|/r*)")
+        for key in ("ra_lambda", "ra_mean"):
+            ra = _as_number(summary.get(key))
+            if ra is not None and ra > 1.0:
+                raise InputError(f"{where}.{name}.{key}", ra, "a fraction ≤ 1 (RA = 1 - |Δr|/r*)")
         out[name] = dict(summary)
     return out
 
@@ -595,6 +607,9 @@ _CAPTIONS: Final[Mapping[str, str]] = MappingProxyType(
         "the isolated one (counts; colour = share of the true component's detected histories), "
         "with the accuracy and its 95 % interval.",
         "results_vs_paper": "This run against the paper and the goals.",
+        "baselines": "RA at the λ points (mean of λ 0.25, 0.5, 0.75) with its 95 % interval: the "
+        "particle filter (blue) beside every baseline on the same predictions; dashed: the 92 % "
+        "goal.",
         "ranking_scores": "Combined ranking score per candidate feature.",
     }
 )
@@ -722,21 +737,24 @@ def headline_cards(features: Mapping[str, Mapping[str, Any]]) -> list[dict[str, 
     """The summary's headline numbers: RA and detection per feature, with their intervals and
     goal marks."""
     cards = []
-    for key in ("ra_mean", "detection_degradation_median"):
+    for key in ("ra_lambda", "detection_degradation_median"):
         spec = metric_spec(key)
         for name in FEATURES:
             value = _as_number(features[name].get(key))
             ci = features[name].get(key + CI_SUFFIX)
             goal = GOALS[name][key]
-            paper = PAPER_REFERENCE[name][key]
+            paper_key = "ra_mean" if key == "ra_lambda" else key  # the paper's "average RA"
+            paper = PAPER_REFERENCE[name][paper_key]
             cards.append(
                 {
-                    "title": f"{'RA' if key == 'ra_mean' else 'Detection at'} · {name}",
+                    "title": f"{'RA at λ points' if key == 'ra_lambda' else 'Detection at'} · {name}",
                     "value": format_value(value, "percent"),
                     "unit": "of critical" if spec.kind == "percent_critical" else "",
                     "ci": format_interval(ci, "percent"),
                     "ok": goal.check(value, ci),
-                    "note": f"goal {goal.text} · paper {paper.text}",
+                    "note": f"goal {goal.text} · paper's average RA {paper.text}"
+                    if key == "ra_lambda"
+                    else f"goal {goal.text} · paper {paper.text}",
                 }
             )
     return cards
@@ -884,7 +902,12 @@ def _is_scalar_table(obj: Mapping[str, Any]) -> bool:
     )
 
 
-PHME20_BASELINES: Final[tuple[str, ...]] = ("baseline", "mean_life", "similarity")
+PHME20_BASELINES: Final[tuple[str, ...]] = (
+    "population_mean",
+    "population_median",
+    "similarity",
+    "exponential",
+)
 """Baseline columns of the PHME20 tables the method must beat (:mod:`pcm_phm.records.phme20`)."""
 
 
@@ -906,6 +929,10 @@ def phme20_tables(phme20: Any, title: str = "PHME20") -> list[dict[str, Any]]:
     """
     if not isinstance(phme20, Mapping):
         return []
+    if isinstance(phme20.get("baselines"), Mapping):  # baselines.<name> beside the method
+        flat = {k: v for k, v in phme20.items() if k != "baselines"}
+        flat.update({str(k): v for k, v in phme20["baselines"].items()})
+        phme20 = flat
     columns = [k for k, v in phme20.items() if isinstance(v, Mapping) and _is_scalar_table(v)]
     notes = [
         (metric_spec(str(k), v).label, format_value(v, metric_spec(str(k), v).kind))
@@ -926,8 +953,8 @@ def phme20_tables(phme20: Any, title: str = "PHME20") -> list[dict[str, Any]]:
             cells = []
             for column, value in zip(columns, values, strict=True):
                 ok = None
-                if key == "ra_lambda_0.5" and column == "method":
-                    ok = PHME20_RA_GOAL.check(_as_number(value))
+                if key.startswith("ra_lambda") and column == "method":
+                    ok = PHME20_RA_GOAL.check(_as_number(value)) if key == "ra_lambda" else True
                     number = _as_number(value)
                     for other in PHME20_BASELINES:
                         base = _as_number(phme20.get(other, {}).get(key))
@@ -1007,6 +1034,7 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
         phme20_source = "phme20.json"
     phme20_present = isinstance(phme20, Mapping) and bool(phme20)
 
+    from pcm_phm.report.baselines import baselines_context
     from pcm_phm.report.faults import fault_context
     from pcm_phm.report.maintenance import maintenance_context
     from pcm_phm.report.sensors import envelope_context, sensor_context
@@ -1015,7 +1043,8 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
     sensors = sensor_context(root)
     envelope = envelope_context(root)
     faults = fault_context(root)
-    optional = {"phme20": phme20_present, "maintenance": maintenance is not None,
+    baselines = baselines_context(metrics)
+    optional = {"phme20": phme20_present, "baselines": baselines is not None, "maintenance": maintenance is not None,
                 "sensor_study": sensors is not None,
                 "temperature_envelope": envelope is not None,
                 "fault_false_alarms": faults is not None and bool(faults["rows"]),
@@ -1052,6 +1081,7 @@ def load_study(study_dir: str | os.PathLike[str]) -> dict[str, Any]:
         "phme20_source": phme20_source,
         "phme20_tables": phme20_tables(phme20) if phme20_present else [],
         "maintenance": maintenance,
+        "baselines": baselines,
         "sensors": sensors,
         "envelope": envelope,
         "faults": faults,

@@ -27,7 +27,9 @@ from pcm_phm.report.html import FIGURES_DIRNAME, REPORT_FIGURES
 
 # figures the study's stages draw; the report's own (results_vs_paper, ranking_scores) are
 # made by render_report itself
-STAGE_FIGURES = tuple(k for k in REPORT_FIGURES if k not in ("results_vs_paper", "ranking_scores"))
+OWN_FIGURES = ("results_vs_paper", "ranking_scores", "baselines")
+"""The report's own figures (:func:`pcm_phm.report.figures.make_report_figures`)."""
+STAGE_FIGURES = tuple(k for k in REPORT_FIGURES if k not in OWN_FIGURES)
 
 
 def sample_metrics(seed: int = 0) -> dict[str, Any]:
@@ -39,7 +41,12 @@ def sample_metrics(seed: int = 0) -> dict[str, Any]:
 
     def with_ci(summary: dict[str, Any]) -> dict[str, Any]:
         out = dict(summary)
-        for key in ("ra_mean", "detection_degradation_median", "alpha_lambda_pass_rate"):
+        for key in (
+            "ra_lambda",
+            "ra_mean",
+            "detection_degradation_median",
+            "alpha_lambda_pass_rate",
+        ):
             half = frac(0.02, 0.05)
             out[f"{key}_ci"] = [
                 round(max(out[key] - half, 0.0), 4),
@@ -60,6 +67,7 @@ def sample_metrics(seed: int = 0) -> dict[str, Any]:
             cov = frac(0.84, 0.96)
             features[name] = with_ci(
                 {
+                    "ra_lambda": round(min(r + 0.08 + frac(-0.02, 0.02), 0.99), 4),
                     "ra_mean": round(r + frac(-0.03, 0.03), 4),
                     "detection_degradation_median": round(d + frac(-0.05, 0.05), 4),
                     "false_alarm_rate": 0.0,
@@ -75,6 +83,11 @@ def sample_metrics(seed: int = 0) -> dict[str, Any]:
                     "undetected_histories": [],
                 }
             )
+            pop = frac(0.2, 0.5)
+            features[name]["baselines"] = {
+                "population_mean": {"ra_lambda": pop, "ra_lambda_ci": [pop - 0.1, pop + 0.1]},
+                "similarity": {"ra_lambda": round(r + frac(-0.1, 0.0), 4), "coverage_90": cov},
+            }
         return features
 
     features = fleet((0.87, 0.80), (0.26, 0.31), (300.0, 600.0))
@@ -144,20 +157,26 @@ def sample_ranking(seed: int = 0) -> list[dict[str, Any]]:
 
 
 def sample_phme20(seed: int = 0) -> dict[str, Any]:
-    """A ``phme20.json`` summary: the method against the exponential baseline."""
+    """A ``phme20.json`` summary: the method beside two baselines."""
     rng = np.random.default_rng(seed + 2)
 
     def block(lo: float, hi: float) -> dict[str, float]:
+        at = [round(float(rng.uniform(lo, hi)), 4) for _ in range(3)]
         return {
-            "ra_lambda_0.25": round(float(rng.uniform(lo, hi)), 4),
-            "ra_lambda_0.5": round(float(rng.uniform(lo, hi)), 4),
-            "ra_lambda_0.75": round(float(rng.uniform(lo, hi)), 4),
+            "ra_lambda": round(sum(at) / 3.0, 4),
+            "ra_lambda_0.25": at[0],
+            "ra_lambda_0.5": at[1],
+            "ra_lambda_0.75": at[2],
             "alpha_lambda_pass_rate": round(float(rng.uniform(lo - 0.1, hi - 0.1)), 4),
             "coverage_90": round(float(rng.uniform(0.8, 0.95)), 4),
             "mae_s": round(float(rng.uniform(30.0, 90.0) / max(lo, 0.1)), 1),
         }
 
-    return {"method": block(0.8, 0.92), "baseline": block(0.5, 0.7), "n_runs": 8}
+    return {
+        "method": block(0.8, 0.92),
+        "baselines": {"exponential": block(0.5, 0.7), "similarity": block(0.75, 0.9)},
+        "n_runs": 8,
+    }
 
 
 def _draw(key: str, rng: np.random.Generator) -> Figure:
