@@ -120,3 +120,24 @@ def test_leave_one_out_excludes_the_unit_from_its_own_training_set() -> None:
     assert first["rul_median_fh"] == pytest.approx(1200.0 - first["time_fh"])  # (1000+1400)/2
     hi = indicator(fleet, "F", mm)
     assert set(hi.columns) == {"history_id", "time_fh", "hi"} and hi["hi"].notna().all()
+
+
+def test_similarity_filter_is_online_and_ordered() -> None:
+    from pcm_phm.prognosis.baselines import SimilarityFilter, predict_along
+
+    tpl = CurveTemplates.from_curves(_curves([600.0, 1000.0]), failure=1.0, smooth=1)
+    t = np.arange(0.0, 400.0, 10.0)
+    z = (t / 900.0) ** 2
+
+    def make() -> SimilarityFilter:
+        return SimilarityFilter(tpl.level, tpl.lives, 0.0, sigma_a=0.02)
+
+    batch = predict_along(make(), t, z, [200.0, 390.0])
+    flt = make()
+    for ti, zi in zip(t[t <= 200.0], z[t <= 200.0], strict=True):
+        flt.update(float(ti), float(zi))
+    first = flt.predict(200.0)
+    assert first.median == batch[0].median and np.allclose(first.weights, batch[0].weights)
+    assert flt.log_weights.size == tpl.n_templates * 121  # bounded state: one weight a pair
+    with pytest.raises(InputError, match="time order"):
+        flt.update(100.0, 0.1)

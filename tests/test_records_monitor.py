@@ -213,3 +213,35 @@ def test_cold_samples_are_locked_out_like_an_indicator_thermal_lockout() -> None
     assert gated.locked_out == int(cold.sum()) and open_.locked_out == 0
     with pytest.raises(InputError, match="oil_temperature_window_c"):
         replace(CFG, oil_temperature_window_c=(10.0, 0.0))
+
+
+def test_pooled_prediction_lies_between_the_filter_and_the_population() -> None:
+    """With training runs the RUL is the linear pool of the particle filter and the training
+    runs' similarity posterior: its median lies between theirs; w = 0 is the filter alone."""
+    from dataclasses import replace
+
+    from pcm_phm.prognosis.baselines import predict_along
+    from pcm_phm.records.monitor import population_filter
+
+    train = [RecordedRun(f"r{s}", *_run(seed=s)) for s in (11, 12, 13, 14)]
+    prior = learn_prior(train, FAIL_PA, CFG)
+    t, dp = _run(seed=6)
+    pooled = Monitor(FAIL_PA, prior, CFG, keep_distributions=True)
+    rows = pooled.update(t, dp)
+    alone = Monitor(FAIL_PA, prior, replace(CFG, population_weight=0.0), keep_distributions=True)
+    rows0 = alone.update(t, dp)
+    issued = [i for i, d in enumerate(pooled.distributions) if d is not None]
+    assert len(issued) > 10
+    horizon = CFG.horizon_factor * float(prior.lives.max())
+    sim = predict_along(population_filter(prior, float(t[0]), horizon), pooled.blocks.time,
+                        pooled.blocks.dp_pa, rows["time"].to_numpy()[issued])  # fmt: skip
+    for i, s in zip(issued, sim, strict=True):
+        pf = pooled.physics_distributions[i]
+        assert pf is not None
+        lo, hi = sorted((pf.median, min(s.median, horizon)))
+        assert lo - 1e-9 <= rows["rul_median"].iloc[i] <= hi + 1e-9
+        # the filter alone (w = 0) is the pooled run's own filter: the same draws
+        assert rows0["rul_median"].iloc[i] == pytest.approx(pf.median)
+    assert all(d is None for d in alone.physics_distributions)
+    with pytest.raises(InputError, match="population_weight"):
+        AssessConfig(population_weight=1.5)

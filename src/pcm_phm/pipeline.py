@@ -23,11 +23,14 @@ if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
     from pcm_phm.detection.run import DetectionResult
+    from pcm_phm.pcm.baselines import PopulationModel, TrainingSet
     from pcm_phm.pcm.diagnosis import Diagnoser
     from pcm_phm.pcm.prognosis import PrognosisResult
     from pcm_phm.prognosis import MeasurementModel
 
 PREDICTION_METHODS = ("first_passage", "orchard")
+POPULATION_WEIGHT = 0.5
+"""Default weight of the population (similarity) posterior in the pooled RUL prediction [-]."""
 THRESHOLDS = ("critical", "zone")
 
 
@@ -60,6 +63,10 @@ class PipelineConfig:
         of detection and prognosis (the features' validity window,
         :data:`pcm_phm.features.envelope.VALID_OIL_TEMPERATURE_C`, from the envelope sweep);
         ``None`` keeps every record.
+    population_weight : float
+        Weight w of the training fleet's similarity posterior in the pooled prediction
+        (1 − w for the particle filter; :class:`~pcm_phm.pcm.baselines.PopulationModel`), used
+        when the chain runs with a training fleet; 0 gives the particle filter alone.
     """
 
     detector: str = "ninety_ninety"
@@ -71,6 +78,7 @@ class PipelineConfig:
     covariates: bool = True
     detector_options: tuple[tuple[str, Any], ...] = ()
     oil_temperature_window_c: tuple[float, float] | None = (0.0, 90.0)
+    population_weight: float = POPULATION_WEIGHT
 
     def __post_init__(self) -> None:
         from pcm_phm.detection import get_detector
@@ -85,6 +93,9 @@ class PipelineConfig:
         if self.threshold not in THRESHOLDS:
             raise InputError("threshold", self.threshold, f"one of {list(THRESHOLDS)}")
         get_detector(self.detector)
+        pw = self.population_weight
+        if isinstance(pw, bool) or not isinstance(pw, int | float) or not 0.0 <= pw <= 1.0:
+            raise InputError("population_weight", pw, "a weight in [0, 1]")
         w = self.oil_temperature_window_c
         if w is not None and not (len(w) == 2 and float(w[0]) < float(w[1])):
             raise InputError(
@@ -299,13 +310,21 @@ class Pipeline:
         detection: DetectionResult,
         progress: bool = False,
         workers: int = 1,
+        population: PopulationModel | None = None,
     ) -> PrognosisResult:
         """Step ``prognosis``: every detected faulty history of ``fleet`` prognosed and scored
-        (in ``workers`` processes; the result does not depend on it)."""
-        return self._prognose(fleet[~self.locked_out(fleet)], detection, progress, workers)
+        (in ``workers`` processes; the result does not depend on it), pooled with the
+        ``population`` model when one is given."""
+        kept = fleet[~self.locked_out(fleet)]
+        return self._prognose(kept, detection, progress, workers, population)
 
     def _prognose(
-        self, kept: pd.DataFrame, detection: DetectionResult, progress: bool, workers: int = 1
+        self,
+        kept: pd.DataFrame,
+        detection: DetectionResult,
+        progress: bool,
+        workers: int = 1,
+        population: PopulationModel | None = None,
     ) -> PrognosisResult:
         from pcm_phm.pcm.prognosis import detection_times, prognose_database
 
@@ -317,24 +336,34 @@ class Pipeline:
             hazard_degradation=self.hazard, phi_crit=self.phi_crit, n_particles=c.particles,
             seed=c.seed, method=c.method, threshold=c.threshold, tune_noise=c.tune_noise,
             critical_spread=self.critical_spread, progress=progress, workers=workers,
+            population=population,
         )  # fmt: skip
+
+    def training_set(self, training: pd.DataFrame) -> TrainingSet:
+        """The run-to-failure histories of ``training`` as the baselines and the population
+        model learn them (the records this chain keeps)."""
+        from pcm_phm.pcm.baselines import TrainingSet
+
+        kept = training[~self.locked_out(training)]
+        return TrainingSet.from_records(kept, self.feature, self.measurement_model)
 
     def baselines(
         self,
         fleet: pd.DataFrame,
         prognosis: PrognosisResult,
-        training: pd.DataFrame,
+        training: TrainingSet,
         leave_one_out: bool = False,
     ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Step ``baselines``: (figures, prediction tables) of every baseline of
         :mod:`pcm_phm.pcm.baselines` at the prognosis' prediction rows, learnt on the
-        run-to-failure ``training`` fleet (its kept records, each history left out of its own
-        training set with ``leave_one_out``: the fleet is its own training set)."""
-        from pcm_phm.pcm.baselines import TrainingSet, baseline_summaries, fleet_baselines
+        run-to-failure ``training`` set (each history left out of its own training set with
+        ``leave_one_out``: the fleet is its own training set), and of the particle filter alone
+        when the prognosis pooled it with the population (``particle_filter``)."""
+        from pcm_phm.pcm.baselines import baseline_summaries, fleet_baselines
 
         mm = self.measurement_model
         kept = fleet[~self.locked_out(fleet)]
-        train = TrainingSet.from_records(training[~self.locked_out(training)], self.feature, mm)
+        train = training
         st = prognosis.metrics["settings"]
         tables = fleet_baselines(
             prognosis.predictions, kept, train, self.feature, mm, horizon_fh=st["horizon_fh"],
@@ -347,6 +376,7 @@ class Pipeline:
         from pcm_phm.pcm.prognosis import PrognosisSettings
 
         settings = PrognosisSettings(**st)
+        tables = {**tables, **prognosis.components}
         summaries = baseline_summaries(
             tables, settings, failing, m["undetected_histories"], m["n_histories_faulty"]
         )
@@ -380,15 +410,21 @@ class Pipeline:
         kept = fleet[~locked]  # gated once here
         det = run("detection", lambda: self._detect(kept, fleet, diag))
         summary = detection_summary(det.per_history, seed=self.config.seed)
-        res = run("prognosis", lambda: self._prognose(kept, det, progress, workers))
+        train = self.training_set(training) if training is not None else None
+        population = None
+        if train is not None and self.config.population_weight > 0:
+            from pcm_phm.pcm.baselines import PopulationModel
+
+            population = PopulationModel(train, self.config.population_weight, leave_one_out)
+        res = run("prognosis", lambda: self._prognose(kept, det, progress, workers, population))
         summary["records_locked_out"] = int(locked.sum())
         if self.validator is not None:
             summary["records_untrusted"] = int(untrusted.sum())
         figures: dict[str, Any] = {}
         tables: dict[str, Any] = {}
-        if training is not None:
+        if train is not None:
             figures, tables = run(
-                "baselines", lambda: self.baselines(fleet, res, training, leave_one_out)
+                "baselines", lambda: self.baselines(fleet, res, train, leave_one_out)
             )
         return FleetResult(
             self.feature, self.measurement_model, det, summary, res, self.hazard, figures, tables

@@ -38,9 +38,10 @@ from pcm_phm.evaluation.scoring import summarise
 from pcm_phm.prognosis import MeasurementModel
 from pcm_phm.prognosis.baselines import (
     CurveTemplates,
+    SimilarityFilter,
     exponential_rul,
     population_rul,
-    similarity_distributions,
+    predict_along,
 )
 from pcm_phm.prognosis.rul import RULDistribution
 
@@ -217,11 +218,7 @@ def fleet_baselines(
         keys = {"history_id": hid, "detection_time_fh": t_det, "eol_fh": eol}
         sims: list[RULDistribution] = []
         if "similarity" in names:
-            sims = similarity_distributions(
-                learnt.templates.level, learnt.templates.lives, t_obs, z_obs, 0.0, t_pred,
-                sigma_a=learnt.noise[0], sigma_rel=learnt.noise[1], nu=NOISE_NU,
-                log_speed_std=learnt.log_speed_std, horizon=horizon_fh,
-            )  # fmt: skip
+            sims = predict_along(learnt.filter(horizon_fh), t_obs, z_obs, t_pred)
         for i, (tp, rt) in enumerate(zip(t_pred, r_true, strict=True)):
             base = {**keys, "time_fh": float(tp), "rul_true_fh": float(rt)}
             for name in names:
@@ -248,6 +245,39 @@ class _Learnt:
         self.noise = fit_indicator_noise(self.templates, training)
         spread = float(np.std(np.log(self.lives))) if self.lives.size > 1 else 0.3
         self.log_speed_std = max(spread, 0.05)
+
+    def filter(self, horizon_fh: float) -> SimilarityFilter:
+        """A new unit's similarity filter (age 0 at time 0: a new element)."""
+        return SimilarityFilter(
+            self.templates.level, self.templates.lives, 0.0, sigma_a=self.noise[0],
+            sigma_rel=self.noise[1], nu=NOISE_NU, log_speed_std=self.log_speed_std,
+            horizon=horizon_fh,
+        )  # fmt: skip
+
+
+class PopulationModel:
+    """The population side of the pooled prognosis: the training fleet's similarity posterior.
+
+    :func:`pcm_phm.pcm.prognosis.prognose_history` pools it with the particle filter,
+    p = (1 − w)·p_PF + w·p_similarity (a linear pool of the two RUL distributions; Stone 1961,
+    and the stacking of predictive distributions of Yao, Vehtari, Simpson & Gelman, Bayesian
+    Analysis 13, 2018, with the weight chosen by cross-validation on the training data:
+    :data:`pcm_phm.pipeline.POPULATION_WEIGHT`). With ``leave_one_out`` each history is left out
+    of its own training set (the development fleet pooled with itself).
+    """
+
+    def __init__(self, training: TrainingSet, weight: float, leave_one_out: bool = False) -> None:
+        if isinstance(weight, bool) or not 0.0 <= float(weight) <= 1.0:
+            raise InputError("population_weight", weight, "a weight in [0, 1]")
+        self.training = training
+        self.weight = float(weight)
+        self.leave_one_out = bool(leave_one_out)
+        self._shared = None if leave_one_out else _Learnt(training)
+
+    def filter(self, history_id: int, horizon_fh: float) -> SimilarityFilter:
+        """A new similarity filter for history ``history_id``."""
+        learnt = self._shared or _Learnt(self.training.without(history_id))
+        return learnt.filter(horizon_fh)
 
 
 def baseline_summaries(

@@ -40,6 +40,7 @@ from pcm_phm.errors import InputError
 from pcm_phm.evaluation.scoring import score_prediction, summarise
 from pcm_phm.io import atomic_path, write_json_atomic
 from pcm_phm.parallel import fork_map
+from pcm_phm.pcm.baselines import PopulationModel, indicator
 from pcm_phm.prognosis import (
     CovariateAdjustment,
     HazardZone,
@@ -144,12 +145,16 @@ class PrognosisResult:
         ``coverage_50``, ``coverage_90``, ``convergence`` …) and ``histories`` (per history).
     distributions : dict
         ``{(history_id, time_fh): RULDistribution}`` for the first ``keep_distributions`` histories.
+    components : dict
+        With a population model, ``{"particle_filter": the physics filter's own predictions}``
+        (same columns as ``predictions``, same rows), scored beside the pooled prediction.
     """
 
     predictions: pd.DataFrame
     tracks: pd.DataFrame
     metrics: dict[str, Any]
     distributions: dict[tuple[int, float], RULDistribution] = field(default_factory=dict)
+    components: dict[str, pd.DataFrame] = field(default_factory=dict)
 
     def to_dir(self, out: str | os.PathLike[str]) -> Path:
         """Write ``predictions.parquet``, ``tracks.parquet`` and ``metrics.json`` atomically."""
@@ -371,12 +376,21 @@ def prognose_history(
     detection_time_fh: float,
     settings: PrognosisSettings,
     keep_distributions: bool = False,
-) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[float, RULDistribution]]:
-    """Run the filter on one history; returns prediction rows, track rows and kept distributions."""
+    population: PopulationModel | None = None,
+) -> tuple[
+    list[dict[str, Any]], list[dict[str, Any]], dict[float, RULDistribution], list[dict[str, Any]]
+]:
+    """Run the filter on one history; returns prediction rows, track rows, kept distributions
+    and the physics filter's own prediction rows.
+
+    With a ``population`` model the prediction is the linear pool of the particle filter's RUL
+    distribution (weight 1 − w) and the population's similarity posterior given the history's
+    records up to the prediction time (weight w, :class:`~pcm_phm.pcm.baselines.PopulationModel`);
+    the particle filter's own rows are returned beside (empty without a population)."""
     mm = model.measurement
     hm = history_measurements(history, feature, model.inputs, mm.covariates)
     if hm.times.size == 0:
-        return [], [], {}
+        return [], [], {}, []
     if settings.start == "detection":
         i0 = min(int(np.searchsorted(hm.times, detection_time_fh)), hm.times.size - 1)
         z0 = mm.adjust(hm.records[i0], hm.inputs[i0])
@@ -409,8 +423,14 @@ def prognose_history(
         return t >= detection_time_fh - 1e-9 and eol - t > 0
 
     preds: list[dict[str, Any]] = []
+    physics: list[dict[str, Any]] = []
     tracks: list[dict[str, Any]] = []
     kept: dict[float, RULDistribution] = {}
+    sim = population.filter(hm.history_id, settings.horizon_fh) if population else None
+    if sim is not None:
+        hi = indicator(history, feature, mm)
+        hi_t, hi_z = hi["time_fh"].to_numpy(float), hi["hi"].to_numpy(float)
+    j_hi = 0
     steps = run_history(
         model, hm.times, hm.records, hm.inputs, settings=fset,
         rng=_history_rng(settings.seed, hm.history_id), predict=scored, tuner=tuner,
@@ -431,43 +451,71 @@ def prognose_history(
                 else math.nan,
             }
         )
+        if sim is not None:  # the similarity posterior sees the records up to t only
+            while j_hi < hi_t.size and hi_t[j_hi] <= t + 1e-9:
+                sim.update(float(hi_t[j_hi]), float(hi_z[j_hi]))
+                j_hi += 1
         dist = step.prediction
         if dist is None:
             continue
         r_true = eol - t
-        p05, p25, p50, p75, p95 = dist.percentile([5.0, 25.0, 50.0, 75.0, 95.0])
+        common = {
+            "degradation_true": float(dtrue),
+            "degradation_est": step.degradation_mean,
+            "degradation_std": step.degradation_std,
+            "growth_est_per_fh": float(est.mean[1]),
+            "growth_std_per_fh": float(est.std[1]),
+        }
+        if sim is not None and population is not None:
+            physics.append(_prediction_row(dist, hm.history_id, t, r_true, eol,
+                                           detection_time_fh, settings, common))  # fmt: skip
+            w = population.weight
+            dist = RULDistribution.mixture([dist, sim.predict(t)], [1.0 - w, w])
         preds.append(
-            {
-                "history_id": hm.history_id,
-                "time_fh": t,
-                "rul_true_fh": r_true,
-                "rul_mean_fh": dist.mean,
-                "rul_median_fh": float(p50),
-                "rul_p05_fh": float(p05),
-                "rul_p25_fh": float(p25),
-                "rul_p75_fh": float(p75),
-                "rul_p95_fh": float(p95),
-                "degradation_true": float(dtrue),
-                "degradation_est": step.degradation_mean,
-                "degradation_std": step.degradation_std,
-                "growth_est_per_fh": float(est.mean[1]),
-                "growth_std_per_fh": float(est.std[1]),
-                **score_prediction(dist, r_true, eol, settings.alpha, settings.alpha_ph),
-                "censored_fraction": dist.censored_fraction,
-                "detection_time_fh": float(detection_time_fh),
-                "eol_fh": eol,
-                **dict(
-                    zip(
-                        (eol_probability_column(h) for h in EOL_HORIZONS_FH),
-                        (float(c) for c in dist.cdf(np.array(EOL_HORIZONS_FH))),
-                        strict=True,
-                    )
-                ),
-            }
+            _prediction_row(
+                dist, hm.history_id, t, r_true, eol, detection_time_fh, settings, common
+            )
         )
         if keep_distributions:
             kept[t] = dist
-    return preds, tracks, kept
+    return preds, tracks, kept, physics
+
+
+def _prediction_row(
+    dist: RULDistribution,
+    history_id: int,
+    t: float,
+    r_true: float,
+    eol: float,
+    detection_time_fh: float,
+    settings: PrognosisSettings,
+    common: Mapping[str, float],
+) -> dict[str, Any]:
+    """One prediction row (:attr:`PrognosisResult.predictions`) from its RUL distribution."""
+    p05, p25, p50, p75, p95 = dist.percentile([5.0, 25.0, 50.0, 75.0, 95.0])
+    return {
+        "history_id": history_id,
+        "time_fh": t,
+        "rul_true_fh": r_true,
+        "rul_mean_fh": dist.mean,
+        "rul_median_fh": float(p50),
+        "rul_p05_fh": float(p05),
+        "rul_p25_fh": float(p25),
+        "rul_p75_fh": float(p75),
+        "rul_p95_fh": float(p95),
+        **common,
+        **score_prediction(dist, r_true, eol, settings.alpha, settings.alpha_ph),
+        "censored_fraction": dist.censored_fraction,
+        "detection_time_fh": float(detection_time_fh),
+        "eol_fh": eol,
+        **dict(
+            zip(
+                (eol_probability_column(h) for h in EOL_HORIZONS_FH),
+                (float(c) for c in dist.cdf(np.array(EOL_HORIZONS_FH))),
+                strict=True,
+            )
+        ),
+    }
 
 
 def prognose_database(
@@ -500,6 +548,7 @@ def prognose_database(
     ci_seed: int | None = None,
     progress: bool = False,
     workers: int = 1,
+    population: PopulationModel | None = None,
 ) -> PrognosisResult:
     """Prognose every detected faulty history of a testing database and score it.
 
@@ -568,6 +617,10 @@ def prognose_database(
     workers : int
         Histories prognosed in this many processes (default 1: this one); the results do not
         depend on it.
+    population : PopulationModel, optional
+        The training fleet's similarity posterior to pool with the particle filter
+        (:func:`prognose_history`); the particle filter's own predictions are then in
+        ``components["particle_filter"]``.
 
     Every default above was chosen on the development testing database (the study's
     ``test-db``, or one of its design and size), on the feature-selection database, or from the
@@ -642,16 +695,22 @@ def prognose_database(
 
     def one(item: tuple[int, tuple[pd.DataFrame, float]]) -> Any:
         i, (hist, t_det) = item  # the first ones keep their distributions (costly to save)
-        return prognose_history(hist, feature, occl, t_det, settings, i < keep_distributions)
+        return prognose_history(
+            hist, feature, occl, t_det, settings, i < keep_distributions, population
+        )
 
     # in ``workers`` processes; each history draws from its own seed (seed, history id), so the
     # results do not depend on ``workers``
     results = fork_map(one, list(enumerate(jobs)), workers)
-    for i, ((hist, t_det), (p, tr, dists)) in enumerate(zip(jobs, results, strict=True)):
+    physics_rows: list[dict[str, Any]] = []
+    for i, ((hist, t_det), (p, tr, dists, ph)) in enumerate(zip(jobs, results, strict=True)):
         bar.update(1)
         if i >= keep_distributions and n_kept < keep_distributions:  # an earlier one had none:
-            p, tr, dists = prognose_history(hist, feature, occl, t_det, settings, True)  # this
-        pred_rows += p  # one keeps its own, as the serial loop did
+            p, tr, dists, ph = prognose_history(  # this one keeps its own, as the serial loop did
+                hist, feature, occl, t_det, settings, True, population
+            )
+        pred_rows += p
+        physics_rows += ph
         track_rows += tr
         if n_kept < keep_distributions and dists:
             n_kept += 1
@@ -669,4 +728,11 @@ def prognose_database(
     tracks = pd.DataFrame(track_rows)
     metrics = summarise(predictions, settings, failing, undetected, len(failing) + len(censored))
     metrics["censored_histories"] = censored
-    return PrognosisResult(predictions, tracks, metrics, kept)
+    if population is not None:
+        metrics["population_weight"] = population.weight
+    components = (
+        {"particle_filter": pd.DataFrame(physics_rows, columns=columns)}
+        if population is not None
+        else {}
+    )
+    return PrognosisResult(predictions, tracks, metrics, kept, components)

@@ -6,9 +6,9 @@ adapter is :mod:`pcm_phm.pcm.baselines`, the recorded-run one :mod:`pcm_phm.reco
 
 - **Population life** (:func:`population_rul`): r̂ = max(L̄ − a, 0), L̄ the mean (or median) life
   of the training units and a the unit's age (time since its new element was fitted).
-- **Bayesian similarity** (:func:`similarity_distributions`): each training unit's degradation
-  curve Y_k(u) is a template, run by the unit at a constant speed s (u = s·a), log-normal prior on
-  s; the posterior over the pairs (k, s) weighs the Student-t likelihood of the unit's
+- **Bayesian similarity** (:class:`SimilarityFilter`, :func:`similarity_distributions`): each
+  training unit's degradation curve Y_k(u) is a template, run by the unit at a constant speed s
+  (u = s·a), log-normal prior on s; the posterior over the pairs (k, s) weighs the Student-t likelihood of the unit's
   observations so far, z_j ~ Y_k(s·a_j) + σ(Y)·t_ν, σ² = σ_a² + (σ_rel·Y)²; the predicted time of
   failure of a pair is t_0 + L_k/s, and the pairs already failed before the prediction time get
   no weight (the unit is known to be running). The RUL distribution is the posterior over pairs
@@ -138,23 +138,13 @@ def _moving_average(y: FloatArray, width: int) -> FloatArray:
     return np.asarray((c[hi] - c[lo]) / (hi - lo))
 
 
-def similarity_distributions(
-    level: Callable[[NDArray[np.intp], FloatArray], FloatArray],
-    lives: FloatArray,
-    time: Any,
-    z: Any,
-    t_start: float,
-    t_pred: Any,
-    *,
-    sigma_a: float,
-    sigma_rel: float = 0.0,
-    nu: float = 4.0,
-    log_speed_mean: float = 0.0,
-    log_speed_std: float = 0.3,
-    speeds: FloatArray = SIMILARITY_SPEEDS,
-    horizon: float = np.inf,
-) -> list[RULDistribution]:
-    """The similarity baseline's RUL distribution at each of ``t_pred`` (module docstring).
+class SimilarityFilter:
+    """Bayesian similarity as an online filter over the pairs (template k, speed s).
+
+    The state is one log weight per pair (K·S numbers, bounded whatever the length of the
+    record): :meth:`update` adds the Student-t log likelihood of one observation, :meth:`predict`
+    gives the RUL distribution at a time (module docstring). Observations must come in time
+    order; what :meth:`predict` returns at t depends only on the observations passed before it.
 
     Parameters
     ----------
@@ -163,12 +153,8 @@ def similarity_distributions(
         the same shape).
     lives : array (K,)
         Each template's life on its own clock [time unit].
-    time, z : arrays (n,)
-        The unit's observation times [time unit] and observations, sorted by time.
     t_start : float
         The unit's start (age 0: a new element) [time unit].
-    t_pred : array
-        Prediction times; each reads the observations at times ≤ it only.
     sigma_a, sigma_rel, nu : float
         Observation noise: scale σ_a + relative part σ_rel (in quadrature), Student-t ν.
     log_speed_mean, log_speed_std : float
@@ -176,33 +162,90 @@ def similarity_distributions(
     horizon : float
         Times of failure later than t + horizon are censored (``inf``).
     """
-    if not (sigma_a > 0 and np.isfinite(sigma_a)):
-        raise InputError("sigma_a", sigma_a, "a positive noise scale")
-    t = np.asarray(time, dtype=float)
-    obs = np.asarray(z, dtype=float)
-    life = np.asarray(lives, dtype=float)
-    k_n, s_n = life.size, speeds.size
-    k = np.repeat(np.arange(k_n, dtype=np.intp), s_n)
-    spd = np.tile(speeds, k_n)
-    u = spd[:, None] * (t - t_start)[None, :]  # (K*S, n)
-    mean = level(np.repeat(k[:, None], t.size, axis=1).ravel(), u.ravel()).reshape(u.shape)
-    std = np.sqrt(sigma_a**2 + (sigma_rel * mean) ** 2)
-    r2 = ((obs[None, :] - mean) / std) ** 2
-    nll = 0.5 * (nu + 1.0) * np.log1p(r2 / nu) + np.log(std)
-    cum = np.cumsum(nll, axis=1)
-    log_prior = -0.5 * ((np.log(spd) - log_speed_mean) / log_speed_std) ** 2
-    toe = t_start + life[k] / spd
-    out = []
-    for tp in np.atleast_1d(np.asarray(t_pred, dtype=float)):
-        j = int(np.searchsorted(t, tp, side="right")) - 1
-        logw = log_prior - (cum[:, j] if j >= 0 else 0.0)
-        alive = toe > tp
-        if alive.any():  # the unit is running at tp: the pairs failed before carry no weight
+
+    def __init__(
+        self,
+        level: Callable[[NDArray[np.intp], FloatArray], FloatArray],
+        lives: FloatArray,
+        t_start: float,
+        *,
+        sigma_a: float,
+        sigma_rel: float = 0.0,
+        nu: float = 4.0,
+        log_speed_mean: float = 0.0,
+        log_speed_std: float = 0.3,
+        speeds: FloatArray = SIMILARITY_SPEEDS,
+        horizon: float = np.inf,
+    ) -> None:
+        if not (sigma_a > 0 and np.isfinite(sigma_a)):
+            raise InputError("sigma_a", sigma_a, "a positive noise scale")
+        if not (log_speed_std > 0 and np.isfinite(log_speed_std)):
+            raise InputError("log_speed_std", log_speed_std, "a positive spread")
+        life = np.asarray(lives, dtype=float)
+        self._level = level
+        self._k = np.repeat(np.arange(life.size, dtype=np.intp), speeds.size)
+        self._speed = np.tile(np.asarray(speeds, dtype=float), life.size)
+        self.t_start = float(t_start)
+        self.sigma_a, self.sigma_rel, self.nu = float(sigma_a), float(sigma_rel), float(nu)
+        self.horizon = float(horizon)
+        self.time_of_event = self.t_start + life[self._k] / self._speed
+        self.log_weights = -0.5 * ((np.log(self._speed) - log_speed_mean) / log_speed_std) ** 2
+        self.last_time = -np.inf
+
+    def update(self, t: float, z: float) -> None:
+        """Weigh every pair by the likelihood of the observation ``z`` at time ``t``."""
+        if t < self.last_time:
+            raise InputError("t", t, f"observations in time order (after {self.last_time})")
+        self.last_time = float(t)
+        if not np.isfinite(z):
+            return
+        mean = self._level(self._k, self._speed * (t - self.t_start))
+        std = np.sqrt(self.sigma_a**2 + (self.sigma_rel * mean) ** 2)
+        r2 = ((z - mean) / std) ** 2
+        self.log_weights = self.log_weights - (
+            0.5 * (self.nu + 1.0) * np.log1p(r2 / self.nu) + np.log(std)
+        )
+
+    def predict(self, t: float) -> RULDistribution:
+        """The RUL distribution at ``t``: the posterior over the pairs not yet failed at t (all
+        of them when every pair has failed), failures past t + horizon censored."""
+        logw = self.log_weights
+        alive = self.time_of_event > t
+        if alive.any():  # the unit is running at t: the pairs failed before carry no weight
             logw = np.where(alive, logw, -np.inf)
         w = np.exp(logw - logw.max())
-        event = np.maximum(toe, tp)
-        event = np.where(event - tp > horizon, np.inf, event)
-        out.append(RULDistribution(float(tp), event, w))
+        event = np.maximum(self.time_of_event, t)
+        event = np.where(event - t > self.horizon, np.inf, event)
+        return RULDistribution(float(t), event, w)
+
+
+def similarity_distributions(
+    level: Callable[[NDArray[np.intp], FloatArray], FloatArray],
+    lives: FloatArray,
+    time: Any,
+    z: Any,
+    t_start: float,
+    t_pred: Any,
+    **options: Any,
+) -> list[RULDistribution]:
+    """The similarity baseline's RUL distribution at each of ``t_pred`` (sorted), each from the
+    observations ``(time, z)`` (sorted) at times ≤ it: a :class:`SimilarityFilter` (``options``
+    are its keyword arguments) fed in time order."""
+    return predict_along(SimilarityFilter(level, lives, t_start, **options), time, z, t_pred)
+
+
+def predict_along(flt: SimilarityFilter, time: Any, z: Any, t_pred: Any) -> list[RULDistribution]:
+    """Feed ``flt`` the observations ``(time, z)`` (sorted) in time order and predict at each of
+    ``t_pred`` (sorted) from the observations at times ≤ it."""
+    t = np.asarray(time, dtype=float)
+    obs = np.asarray(z, dtype=float)
+    out = []
+    j = 0
+    for tp in np.atleast_1d(np.asarray(t_pred, dtype=float)):
+        while j < t.size and t[j] <= tp:
+            flt.update(float(t[j]), float(obs[j]))
+            j += 1
+        out.append(flt.predict(float(tp)))
     return out
 
 

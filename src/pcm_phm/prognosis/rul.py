@@ -14,6 +14,7 @@ Weighted statistics (vocabulary as in ProgPy's ``UncertainData``):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -122,6 +123,30 @@ class RULDistribution:
         """Probability mass of the RUL in [lo, hi] [-]."""
         s = self.samples
         return float(self.weights[(s >= lo) & (s <= hi)].sum())
+
+    @classmethod
+    def mixture(cls, parts: Sequence[RULDistribution], weights: Sequence[float]) -> RULDistribution:
+        """The linear pool Σ_j w_j·p_j of distributions predicted at the same time: every part's
+        samples, each weighted by its own weight times its part's ``weights[j]`` (normalised).
+
+        >>> a = RULDistribution(10.0, np.array([20.0, 30.0]), np.array([0.5, 0.5]))
+        >>> b = RULDistribution(10.0, np.array([50.0]), np.array([1.0]))
+        >>> m = RULDistribution.mixture([a, b], [0.5, 0.5])
+        >>> m.median, round(m.prob_in(35.0, 45.0), 3)
+        (20.0, 0.5)
+        """
+        w = np.asarray(weights, dtype=float)
+        if len(parts) == 0 or w.shape != (len(parts),) or np.any(w < 0) or w.sum() <= 0:
+            raise InputError("weights", list(w), "one non-negative weight per part, not all 0")
+        t = parts[0].t_prediction
+        if any(abs(p.t_prediction - t) > 1e-9 * max(abs(t), 1.0) for p in parts):
+            raise InputError(
+                "parts", [p.t_prediction for p in parts], "distributions predicted at one time"
+            )
+        keep = [i for i in range(len(parts)) if w[i] > 0]
+        toe = np.concatenate([parts[i].time_of_event for i in keep])
+        ws = np.concatenate([parts[i].weights * (w[i] / w.sum()) for i in keep])
+        return cls(t, toe, ws, method=parts[keep[0]].method)
 
     def to_pandas(self) -> Any:
         """The samples as a DataFrame (``time_of_event``, ``rul``, ``weight``)."""

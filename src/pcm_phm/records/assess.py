@@ -50,7 +50,9 @@ class RunAssessment:
 
     ``rul_*`` are NaN before detection; ``rul_censored`` is the share of the RUL distribution cut
     at the horizon; ``detection_time`` is NaN if no fault was declared. ``distributions`` holds
-    the RUL distribution of each prediction (None before detection).
+    the RUL distribution of each prediction (None before detection), ``physics_distributions``
+    the particle filter's own when the prediction is pooled with the training runs'
+    similarity posterior.
     """
 
     name: str
@@ -65,6 +67,7 @@ class RunAssessment:
     detection_time: float
     threshold_pa: float
     distributions: tuple[RULDistribution | None, ...] = field(default=(), repr=False)
+    physics_distributions: tuple[RULDistribution | None, ...] = field(default=(), repr=False)
     blocks: Blocks | None = field(default=None, repr=False)
     hi_estimate_pa: FloatArray | None = field(default=None, repr=False)
 
@@ -146,6 +149,7 @@ def assess_run(
         detection_time=mon.detection_time,
         threshold_pa=mon.threshold_pa,
         distributions=mon.distributions if keep_distributions else (),
+        physics_distributions=mon.physics_distributions if keep_distributions else (),
         blocks=mon.blocks,
         hi_estimate_pa=mon.hi_estimate_pa,
     )

@@ -32,6 +32,9 @@ Pipeline, per sample then per block:
    failure (first passage of dP above the failure threshold, frozen weights). RUL beyond the
    horizon (``horizon_factor`` × the longest training life, or × max(elapsed, the assumed
    life) without training) is reported as the horizon and counted in ``rul_censored``.
+   With training runs the prediction is pooled with their similarity posterior
+   (:func:`population_filter`, fed the same blocks; weight ``population_weight``): the
+   population and the unit together.
 
 Everything time-like is in the file's own time unit.
 """
@@ -49,6 +52,7 @@ from numpy.typing import NDArray
 from pcm_phm.detection.baseline import Baseline
 from pcm_phm.detection.streaming import StreamingDetector
 from pcm_phm.errors import InputError
+from pcm_phm.prognosis.baselines import SimilarityFilter
 from pcm_phm.prognosis.filter import ParticleFilter
 from pcm_phm.prognosis.models.hi_template import HIDegradationModel, HIPrior
 from pcm_phm.prognosis.rul import RULDistribution
@@ -71,6 +75,8 @@ SAMPLES_FOR_BLOCK_DT = 11
 DEFAULT_BLOCK_SAMPLES = 10
 """Default block length in sample intervals (chosen by leave-one-condition-out on the PHME20
 training runs, ``bench/phme20_settings.py``)."""
+POPULATION_WEIGHT = 0.5
+"""Default weight of the training runs' similarity posterior in the pooled prediction [-]."""
 DEFAULT_BASELINE_BLOCKS = 30
 """Default in-run baseline without training runs [blocks] (30 s at 1 s blocks, ≈ 15 % of the
 shortest PHME20 training life)."""
@@ -108,6 +114,12 @@ class AssessConfig:
         viscous fluid raises the ΔP of a clean element. ``None`` (default): every sample is used
         (the PCM's features' window is 0–90 °C, :mod:`pcm_phm.features.envelope`; a recording of
         another rig and fluid has its own).
+    population_weight : float
+        With training runs, the weight w of their similarity posterior in the pooled RUL
+        prediction (1 − w for the particle filter; :class:`~pcm_phm.prognosis.baselines.
+        SimilarityFilter` on the prior's templates, its noise law and speed prior, fed the same
+        blocks); 0 gives the particle filter alone. Without training runs there is no
+        population and the particle filter predicts alone.
     """
 
     block_dt: float | None = None
@@ -126,6 +138,7 @@ class AssessConfig:
     reference_flow: float | None = None
     seed: int = 0
     oil_temperature_window_c: tuple[float, float] | None = None
+    population_weight: float = POPULATION_WEIGHT
 
     def __post_init__(self) -> None:
         if self.baseline not in ("run", "train"):
@@ -151,6 +164,9 @@ class AssessConfig:
             raise InputError(
                 "oil_temperature_window_c", w, "None or (low, high) in degC, low < high"
             )
+        pw = self.population_weight
+        if isinstance(pw, bool) or not isinstance(pw, int | float) or not 0.0 <= pw <= 1.0:
+            raise InputError("population_weight", pw, "a weight in [0, 1]")
 
     def detector_options(self) -> dict[str, Any]:
         """Options of the registry detector (the 90/90 rule's names)."""
@@ -246,6 +262,8 @@ class Monitor:
         self._alarm = False
         self._rows = _Rows()
         self._dists: list[RULDistribution | None] = []
+        self._physics_dists: list[RULDistribution | None] = []
+        self._similarity: SimilarityFilter | None = None
         self._life_scale = math.nan
 
     # ---------------------------------------------------------------------------------- input
@@ -364,6 +382,10 @@ class Monitor:
             self._set_baseline(np.asarray(self.prior.baseline_dp_pa, dtype=float), in_run=False)
         if self.prior is not None and self.prior.n_train > 0:
             self._start_filter(self.prior)
+            if cfg.population_weight > 0:
+                self._similarity = population_filter(
+                    self.prior, self.t0, cfg.horizon_factor * self._life_scale
+                )
         q = np.asarray(self._pending_q, dtype=float) if self._pending_q else None
         z = np.asarray(self._pending_z, dtype=float)
         self._pending_t, self._pending_z, self._pending_q = [], [], []
@@ -398,6 +420,8 @@ class Monitor:
         for t, z in zip(stamps.tolist(), means.tolist(), strict=True):
             self._bt.append(t)
             self._bz.append(z)
+            if self._similarity is not None:
+                self._similarity.update(t, z)
             conf = math.nan
             if self._baseline is None and self.config.baseline == "run":
                 n = len(self._bz)
@@ -438,14 +462,19 @@ class Monitor:
             for col in ("rul_mean", "rul_median", "rul_p05", "rul_p95", "rul_censored"):
                 getattr(r, col).append(nan)
             self._dists.append(None)
+            self._physics_dists.append(None)
             return
         elapsed = max(t - self.t0, self.block_dt)
         horizon = self.config.horizon_factor * max(self._life_scale, elapsed)
         if self.prior is not None and self.prior.n_train > 0:
             horizon = self.config.horizon_factor * self._life_scale
         dist = self._pf.predict(horizon, self.block_dt)
-        rul = np.minimum(dist.samples, horizon)
-        clipped = RULDistribution(float(t), t + rul, dist.weights, dist.method)
+        physics = _clipped(dist, t, horizon)
+        clipped = physics
+        if self._similarity is not None:
+            w = self.config.population_weight
+            dist = RULDistribution.mixture([dist, self._similarity.predict(t)], [1.0 - w, w])
+            clipped = _clipped(dist, t, horizon)
         p05, p50, p95 = clipped.percentile([5.0, 50.0, 95.0])
         r.rul_mean.append(clipped.mean)
         r.rul_median.append(float(p50))
@@ -453,6 +482,8 @@ class Monitor:
         r.rul_p95.append(float(p95))
         r.rul_censored.append(float(dist.weights @ (dist.samples >= horizon)))
         self._dists.append(clipped if self.keep_distributions else None)
+        keep_physics = self.keep_distributions and self._similarity is not None
+        self._physics_dists.append(physics if keep_physics else None)
 
     # ---------------------------------------------------------------------------------- output
     @property
@@ -474,3 +505,29 @@ class Monitor:
     def distributions(self) -> tuple[RULDistribution | None, ...]:
         """RUL distribution of each row (None before the alarm or when not kept)."""
         return tuple(self._dists)
+
+    @property
+    def physics_distributions(self) -> tuple[RULDistribution | None, ...]:
+        """The particle filter's own RUL distribution of each row when the prediction is pooled
+        with the training runs' similarity posterior (None otherwise, or when not kept)."""
+        return tuple(self._physics_dists)
+
+
+def _clipped(dist: RULDistribution, t: float, horizon: float) -> RULDistribution:
+    """The distribution with its RULs beyond ``horizon`` reported at the horizon."""
+    rul = np.minimum(dist.samples, horizon)
+    return RULDistribution(float(t), t + rul, dist.weights, dist.method)
+
+
+def population_filter(prior: HIPrior, t0: float, horizon: float) -> SimilarityFilter:
+    """The training runs' similarity posterior for a run starting at ``t0``: the prior's
+    templates (dP = exp(Y_k)), its Student-t noise law and its speed prior."""
+    tpl = prior.templates
+
+    def level(k: Any, u: Any) -> Any:
+        return np.exp(tpl.level(k, u))
+
+    return SimilarityFilter(
+        level, tpl.lives, t0, sigma_a=prior.sigma_a_pa, sigma_rel=prior.sigma_rel, nu=prior.nu,
+        log_speed_mean=prior.log_rate_mean, log_speed_std=prior.log_rate_std, horizon=horizon,
+    )  # fmt: skip

@@ -57,19 +57,22 @@ from pcm_phm.evaluation.lambdas import (
     summarise_units,
 )
 from pcm_phm.io import save_figure_atomic
-from pcm_phm.prognosis.baselines import exponential_rul, population_rul, similarity_distributions
+from pcm_phm.prognosis.baselines import exponential_rul, population_rul, predict_along
 from pcm_phm.prognosis.rul import RULDistribution
 from pcm_phm.records.assess import AssessConfig, RunAssessment, assess_run, learn_prior
 from pcm_phm.records.hi_model import HIPrior
+from pcm_phm.records.monitor import population_filter
 from pcm_phm.records.readers import PSI_TO_PA, RecordedRun, load_phme20
 
 # particles of the validation filter: the Monte-Carlo spread of the validation RA(0.5) over
 # seeds 0-2 is about ±0.01 with 1000 particles and about ±0.003 with 4000
 VALIDATION_PARTICLES = 4000
 DEFAULT_DATA_DIRS = ("../shared/data/phme20", "/work/shared/data/phme20")
-BASELINES = ("population_mean", "population_median", "similarity", "exponential")
+BASELINES = ("particle_filter", "population_mean", "population_median", "similarity",
+             "exponential")  # fmt: skip
 """The baselines beside the method (:mod:`pcm_phm.prognosis.baselines`), in the tables' order."""
 BASELINE_NAMES = {
+    "particle_filter": "the particle filter alone (the HI model on the training templates)",
     "population_mean": "mean life of the training runs minus the age",
     "population_median": "median life of the training runs minus the age",
     "similarity": "Bayesian similarity: training templates at a constant speed",
@@ -97,18 +100,9 @@ def similarity_rul(
     prior: HIPrior, time: Any, dp_pa: Any, t_start: float, t_pred: Any, horizon: float
 ) -> list[RULDistribution]:
     """RUL distributions of the similarity baseline at each of ``t_pred`` from the block means
-    (time, dP) with time ≤ t_pred: :func:`pcm_phm.prognosis.baselines.similarity_distributions`
-    on the HI model's templates (dP = exp(Y_k)), its Student-t noise law and speed prior."""
-    tpl = prior.templates
-
-    def level(k: Any, u: Any) -> Any:
-        return np.exp(tpl.level(k, u))
-
-    return similarity_distributions(
-        level, tpl.lives, time, dp_pa, t_start, t_pred, sigma_a=prior.sigma_a_pa,
-        sigma_rel=prior.sigma_rel, nu=prior.nu, log_speed_mean=prior.log_rate_mean,
-        log_speed_std=prior.log_rate_std, horizon=horizon,
-    )  # fmt: skip
+    (time, dP) with time ≤ t_pred: the Monitor's population filter
+    (:func:`~pcm_phm.records.monitor.population_filter`) on its own."""
+    return predict_along(population_filter(prior, t_start, horizon), time, dp_pa, t_pred)
 
 
 def _details(
@@ -210,6 +204,13 @@ def score_run(
         preds["similarity"] = s_med
         baselines["similarity"] = score_unit(
             t, r_true, s_med, t_p, eol, alpha_mass=s_mass, lower=s_p05, upper=s_p95, unit="s"
+        )
+    physics = [d for d, s in zip(result.physics_distributions, sel, strict=False) if s]
+    if physics and all(d is not None for d in physics):  # the method pooled: the PF alone too
+        f_med, f_p05, f_p95, f_mass = _distribution_scores(physics, r_true)
+        preds["particle_filter"] = f_med
+        baselines["particle_filter"] = score_unit(
+            t, r_true, f_med, t_p, eol, alpha_mass=f_mass, lower=f_p05, upper=f_p95, unit="s"
         )
     out["baselines"] = baselines
     out["trace"] = {

@@ -34,7 +34,9 @@ COLUMNS: tuple[tuple[str, str, str], ...] = (
 FLOOR = -0.2
 """Left end of the figure's RA axis [-]; lower values and bounds are drawn at it."""
 METHOD = "particle filter (physics prior)"
-"""Label of the chain's own prediction in the tables."""
+"""Label of the chain's own prediction when it is the particle filter alone."""
+POOLED = "pooled: particle filter + population"
+"""Label of the chain's prediction pooled with the training set's similarity posterior."""
 
 
 def _cell(summary: Mapping[str, Any], key: str) -> dict[str, Any]:
@@ -50,12 +52,21 @@ def _cell(summary: Mapping[str, Any], key: str) -> dict[str, Any]:
         "text": text,
         "ci": format_interval(ci, "percent") if text != "—" else "",
         "v": value,
-        "ci_raw": (float(ci[0]), float(ci[1])) if ok else None,
+        "ci_raw": (float(ci[0]), float(ci[1])) if ok and ci is not None else None,
     }
 
 
-def _rows(method: Mapping[str, Any], baselines: Mapping[str, Any]) -> list[dict[str, Any]]:
-    rows = [{"name": METHOD, "method": True, "cells": [_cell(method, k) for k, _, _ in COLUMNS]}]
+def _method_label(weight: Any) -> str:
+    if isinstance(weight, int | float) and weight > 0:
+        return f"{POOLED} (w = {weight:g})"
+    return METHOD
+
+
+def _rows(
+    method: Mapping[str, Any], baselines: Mapping[str, Any], weight: Any = None
+) -> list[dict[str, Any]]:
+    label = _method_label(weight)
+    rows = [{"name": label, "method": True, "cells": [_cell(method, k) for k, _, _ in COLUMNS]}]
     for name, s in baselines.items():
         if isinstance(s, Mapping):
             cells = [_cell(s, k) for k, _, _ in COLUMNS]
@@ -86,14 +97,16 @@ def _tables(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
         for feat, summary in features.items():
             base = summary.get("baselines") if isinstance(summary, Mapping) else None
             if isinstance(base, Mapping) and base:
-                tables.append({"title": f"{feat} · {fleet}", "rows": _rows(summary, base)})
+                rows = _rows(summary, base, summary.get("population_weight"))
+                tables.append({"title": f"{feat} · {fleet}", "rows": rows})
     phme20 = metrics.get("phme20")
     if isinstance(phme20, Mapping):
         for split, label in (("validation", "held-out validation runs"),
                              ("loco", "leave one condition out, training runs")):  # fmt: skip
             s = phme20.get(split)
             if isinstance(s, Mapping) and isinstance(s.get("method"), Mapping):
-                rows = _rows(s["method"], s.get("baselines") or {})
+                weight = (phme20.get("config") or {}).get("population_weight")
+                rows = _rows(s["method"], s.get("baselines") or {}, weight)
                 tables.append({"title": f"PHME20 · {label}", "rows": rows})
     return tables
 
@@ -135,7 +148,8 @@ def plot_baselines(metrics: Mapping[str, Any], path: str | os.PathLike[str]) -> 
             lo.append(shown - max(ci[0], FLOOR) if ci else 0.0)
             hi.append(max(ci[1], FLOOR) - shown if ci else 0.0)
         y = np.arange(len(names))
-        colours = ["C0" if nm == METHOD else "0.55" for nm in names]
+        first = table["rows"][0]["name"]
+        colours = ["C0" if nm == first else "0.55" for nm in names]
         ax.barh(y, values, xerr=[lo, hi], color=colours, capsize=2)
         ax.set_yticks(y, names, fontsize=7)
         ax.invert_yaxis()

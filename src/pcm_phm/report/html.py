@@ -707,7 +707,9 @@ def extra_metric_rows(
     keys: list[str] = []
     for fleet in (features, development or {}):
         for name in FEATURES:
-            for key in fleet.get(name, {}):
+            for key, value in fleet.get(name, {}).items():
+                if isinstance(value, Mapping):  # e.g. baselines: their own section
+                    continue
                 if key not in RESULT_KEYS and not key.endswith(CI_SUFFIX) and key not in keys:
                     keys.append(key)
     rows = []
