@@ -507,6 +507,19 @@ class Monitor:
         return tuple(self._dists)
 
     @property
+    def flagged(self) -> dict[str, int]:
+        """Samples left out of the blocks so far: ``dropouts`` (readings of 0), ``stuck``
+        (repeated readings), ``outliers`` (spikes), ``locked_out`` (outside the temperature
+        window) (:class:`~pcm_phm.records.blocks.BlockAverager`)."""
+        b = self._blocks
+        return {
+            "dropouts": b.dropouts if b is not None else 0,
+            "stuck": b.stuck if b is not None else 0,
+            "outliers": b.outliers if b is not None else 0,
+            "locked_out": self.locked_out,
+        }
+
+    @property
     def physics_distributions(self) -> tuple[RULDistribution | None, ...]:
         """The particle filter's own RUL distribution of each row when the prediction is pooled
         with the training runs' similarity posterior (None otherwise, or when not kept)."""
