@@ -141,3 +141,17 @@ def test_similarity_filter_is_online_and_ordered() -> None:
     assert flt.log_weights.size == tpl.n_templates * 121  # bounded state: one weight a pair
     with pytest.raises(InputError, match="time order"):
         flt.update(100.0, 0.1)
+
+
+def test_leaving_one_out_by_dropping_rows_equals_learning_without_it() -> None:
+    from pcm_phm.pcm.baselines import _Learnt
+
+    mm = _mm()
+    train = TrainingSet.from_records(_fleet(4, [600.0, 800.0, 1000.0, 1300.0]), "F", mm)
+    dropped = _Learnt(train).without(2)
+    direct = _Learnt(train.without(2))
+    assert dropped.noise == pytest.approx(direct.noise, rel=1e-9)
+    assert dropped.lives.tolist() == direct.lives.tolist()
+    k = np.repeat(np.arange(3, dtype=np.intp), 50)
+    u = np.tile(np.linspace(0.0, 1500.0, 50), 3)
+    np.testing.assert_allclose(dropped.templates.level(k, u), direct.templates.level(k, u))

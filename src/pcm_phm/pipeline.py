@@ -29,8 +29,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.prognosis import MeasurementModel
 
 PREDICTION_METHODS = ("first_passage", "orchard")
-POPULATION_WEIGHT = 0.5
-"""Default weight of the population (similarity) posterior in the pooled RUL prediction [-]."""
+POPULATION_WEIGHT = 0.25
+"""Default weight of the population (similarity) posterior in the pooled RUL prediction [-].
+Chosen on the development fleet only, each history left out of its own training set
+(``python bench/population_weight.py --dir study-output``): RA at the λ points 0.898 / 0.906 /
+0.893 / 0.886 / 0.884 for F_co and 0.879 / 0.904 / 0.908 / – / 0.887 for F_AS at
+w = 0 / 0.25 / 0.5 / 0.75 / 1; 0.25 has the best mean over the two features (0.905)."""
 THRESHOLDS = ("critical", "zone")
 
 

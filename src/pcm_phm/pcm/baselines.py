@@ -126,22 +126,47 @@ class TrainingSet:
 def fit_indicator_noise(templates: CurveTemplates, training: TrainingSet) -> tuple[float, float]:
     """(σ_a, σ_rel) of d̂ about the templates: least squares of the squared residuals on
     σ_a² + σ_rel²·Y² over the training histories' points before their end of life (each on its
-    own template); both ≥ 0, σ_a at least 1e-3 [-]."""
-    e2, y2 = [], []
+    own template); both ≥ 0, σ_a at least 1e-3 [-].
+
+    Successive residuals of one history are correlated (its operating conditions, its own shape
+    about the smoothed curve), so the independent-noise likelihood would count them as more
+    evidence than they are: both scales are inflated by √((1 + ρ)/(1 − ρ)), ρ the pooled lag-1
+    autocorrelation of the residuals (the variance of a mean of AR(1) noise; ρ clipped to
+    [0, 0.9])."""
+    return noise_from_stats(noise_stats(templates, training))
+
+
+def noise_stats(templates: CurveTemplates, training: TrainingSet) -> np.ndarray:
+    """Per training history, the sums the noise fit needs (:func:`noise_from_stats`): n, Σy²,
+    Σy⁴, Σe², Σe²y², Σr², Σr_j·r_(j−1) (e the residual, y the template, r the residual less
+    its mean); leaving a history out is dropping its row."""
+    rows = []
     for k, (age, hi, life) in enumerate(training.curves):
-        pre = age < life
+        pre = (age < life) & np.isfinite(hi)
         y = templates.level(np.full(int(pre.sum()), k, dtype=np.intp), age[pre])
-        e2.append((hi[pre] - y) ** 2)
-        y2.append(y**2)
-    e = np.concatenate(e2)
-    y = np.concatenate(y2)
-    ok = np.isfinite(e) & np.isfinite(y)
-    a = np.column_stack([np.ones(int(ok.sum())), y[ok]])
-    coef, *_ = np.linalg.lstsq(a, e[ok], rcond=None)
-    s_a2, s_r2 = max(float(coef[0]), 0.0), max(float(coef[1]), 0.0)
+        e = hi[pre] - y
+        r = e - float(np.mean(e)) if e.size else e
+        y2, e2 = y**2, e**2
+        rows.append([e.size, y2.sum(), (y2**2).sum(), e2.sum(), (e2 * y2).sum(),
+                     (r * r).sum(), (r[1:] * r[:-1]).sum()])  # fmt: skip
+    return np.asarray(rows, dtype=float)
+
+
+def noise_from_stats(stats: np.ndarray) -> tuple[float, float]:
+    """(σ_a, σ_rel) from the summed :func:`noise_stats` (see :func:`fit_indicator_noise`)."""
+    n, sy2, sy4, se2, se2y2, lag0, lag1 = stats.sum(axis=0)
+    rho = min(max(lag1 / lag0, 0.0), 0.9) if lag0 > 0 else 0.0
+    inflation = math.sqrt((1.0 + rho) / (1.0 - rho))
+    det = n * sy4 - sy2**2
+    if det > 1e-12 * max(n * sy4, 1e-300):  # normal equations of e² ≈ a + b·y²
+        s_a2 = (sy4 * se2 - sy2 * se2y2) / det
+        s_r2 = (n * se2y2 - sy2 * se2) / det
+    else:
+        s_a2, s_r2 = se2 / max(n, 1.0), 0.0
+    s_a2, s_r2 = max(float(s_a2), 0.0), max(float(s_r2), 0.0)
     if s_a2 == 0.0 and s_r2 == 0.0:
-        s_a2 = float(np.mean(e[ok]))
-    return max(math.sqrt(s_a2), 1e-3), math.sqrt(s_r2)
+        s_a2 = float(se2 / max(n, 1.0))
+    return max(inflation * math.sqrt(s_a2), 1e-3), inflation * math.sqrt(s_r2)
 
 
 def _distribution_row(d: RULDistribution, r_true: float, eol: float, alpha: float,
@@ -204,10 +229,10 @@ def fleet_baselines(
     hi = indicator(records[records["history_id"].isin(predictions["history_id"].unique())],
                    feature, mm)  # fmt: skip
     his = {int(g["history_id"].iloc[0]): g for _, g in hi.groupby("history_id", sort=True)}
-    shared = _Learnt(training) if not leave_one_out else None
+    everyone = _Learnt(training)
     for _, rows in predictions.groupby("history_id", sort=True):
         hid = int(rows["history_id"].iloc[0])
-        learnt = shared if shared is not None else _Learnt(training.without(hid))
+        learnt = everyone.without(hid) if leave_one_out else everyone
         g = his.get(hid)
         t_obs = g["time_fh"].to_numpy(float) if g is not None else np.zeros(0)
         z_obs = g["hi"].to_numpy(float) if g is not None else np.zeros(0)
@@ -237,14 +262,35 @@ def fleet_baselines(
 
 
 class _Learnt:
-    """What the baselines learn from a training set: lives, templates, noise, speed prior."""
+    """What the baselines learn from a training set: lives, templates, noise, speed prior.
+
+    Built once; :meth:`without` leaves one history out by dropping its template row and its
+    noise sums (the same numbers as learning from the others, without smoothing them again)."""
 
     def __init__(self, training: TrainingSet) -> None:
-        self.lives = training.lives
+        self.ids = training.ids
         self.templates = CurveTemplates.from_curves(training.curves, failure=1.0)
-        self.noise = fit_indicator_noise(self.templates, training)
+        self.stats = noise_stats(self.templates, training)
+        self._set()
+
+    def _set(self) -> None:
+        self.lives = self.templates.lives
+        self.noise = noise_from_stats(self.stats)
         spread = float(np.std(np.log(self.lives))) if self.lives.size > 1 else 0.3
         self.log_speed_std = max(spread, 0.05)
+
+    def without(self, history_id: int) -> _Learnt:
+        """The same learning without ``history_id`` (itself if it is not in the set)."""
+        keep = self.ids != int(history_id)
+        if keep.all():
+            return self
+        out = object.__new__(_Learnt)
+        tpl = self.templates
+        out.ids = self.ids[keep]
+        out.templates = CurveTemplates(tpl.du, tpl.values[keep], tpl.lives[keep])
+        out.stats = self.stats[keep]
+        out._set()
+        return out
 
     def filter(self, horizon_fh: float) -> SimilarityFilter:
         """A new unit's similarity filter (age 0 at time 0: a new element)."""
@@ -272,11 +318,11 @@ class PopulationModel:
         self.training = training
         self.weight = float(weight)
         self.leave_one_out = bool(leave_one_out)
-        self._shared = None if leave_one_out else _Learnt(training)
+        self._learnt = _Learnt(training)
 
     def filter(self, history_id: int, horizon_fh: float) -> SimilarityFilter:
         """A new similarity filter for history ``history_id``."""
-        learnt = self._shared or _Learnt(self.training.without(history_id))
+        learnt = self._learnt.without(history_id) if self.leave_one_out else self._learnt
         return learnt.filter(horizon_fh)
 
 

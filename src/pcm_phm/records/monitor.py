@@ -75,8 +75,12 @@ SAMPLES_FOR_BLOCK_DT = 11
 DEFAULT_BLOCK_SAMPLES = 10
 """Default block length in sample intervals (chosen by leave-one-condition-out on the PHME20
 training runs, ``bench/phme20_settings.py``)."""
-POPULATION_WEIGHT = 0.5
-"""Default weight of the training runs' similarity posterior in the pooled prediction [-]."""
+POPULATION_WEIGHT = 0.75
+"""Default weight of the training runs' similarity posterior in the pooled prediction [-].
+Chosen by leave-one-condition-out on the 24 PHME20 training runs only
+(``python bench/phme20_population_weight.py``, 4000 particles): RA at the λ points 0.891 /
+0.909 / 0.920 / 0.922 / 0.921 and 90 % coverage 0.94 / 0.96 / 0.95 / 0.93 / 0.83 at
+w = 0 / 0.25 / 0.5 / 0.75 / 1; 0.75 has the best headline and a coverage inside 0.85-0.95."""
 DEFAULT_BASELINE_BLOCKS = 30
 """Default in-run baseline without training runs [blocks] (30 s at 1 s blocks, ≈ 15 % of the
 shortest PHME20 training life)."""
