@@ -51,8 +51,8 @@ def test_leave_one_condition_out_subset_beats_baseline(tmp_path: Path) -> None:
     assert m["mae_s"] < 0.5 * b["mae_s"]
     assert m["ra_lambda"] > v["baselines"]["population_mean"]["ra_lambda"]
     tables = {"method": m, **v["baselines"]}
-    assert set(tables) == {"method", "population_mean", "population_median", "similarity",
-                           "exponential"}  # fmt: skip
+    assert set(tables) == {"method", "particle_filter", "population_mean", "population_median",
+                           "similarity", "exponential"}  # fmt: skip
     for who, s in tables.items():
         for key in ("ra_lambda", "ra_lambda_0.5"):
             lo, hi = s[f"{key}_ci"]

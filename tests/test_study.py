@@ -73,8 +73,9 @@ def test_quick_study_beats_the_population_baseline_on_the_same_predictions(
         for feat in ("F_co", "F_AS"):
             s = fleet[feat]
             base = s["baselines"]
-            assert set(base) == {"population_mean", "population_median", "similarity",
-                                 "exponential"}  # fmt: skip
+            assert set(base) == {"particle_filter", "population_mean", "population_median",
+                                 "similarity", "exponential"}  # fmt: skip
+            assert s["population_weight"] == 0.25  # pooled: the particle filter alone beside
             for b in base.values():  # the same predictions, the same scoring
                 assert b["n_predictions"] == s["n_predictions"]
                 assert b["undetected_histories"] == s["undetected_histories"]
@@ -108,7 +109,7 @@ def test_two_fleets_own_seeds_and_files(quick_study: Path) -> None:
     ev_manifest = json.loads((quick_study / "eval-db" / "manifest.json").read_text())
     dev_manifest = json.loads((quick_study / "test-db" / "manifest.json").read_text())
     assert ev_manifest["complete"] is True and ev_manifest["kind"] == "testing"
-    assert ev["seed"] == ev_manifest["seed"] == 1000 and dev["seed"] == dev_manifest["seed"] == 1
+    assert ev["seed"] == ev_manifest["seed"] == 2200 and dev["seed"] == dev_manifest["seed"] == 1
     assert ev["healthy_histories"] == m["config"]["evaluation"]["healthy_histories"]
     assert m["database"]["evaluation_records"] == ev_manifest["n_records"]
     fleets = (

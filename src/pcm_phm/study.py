@@ -115,9 +115,12 @@ QUICK_OVERRIDES: dict[str, Any] = {
     # 30 s when busy), no diagnosis (its databases of run-to-failure filter histories: > 1 min)
     "fault_study": {"enabled": True, "histories": 1, "filter_histories": 0},
 }
-EVALUATION_SEED_OFFSET = 1000
-"""Default evaluation-fleet master seed = study seed + 1000; the development fleet uses study
-seed + 1, so the two never share a seed (an explicit ``[evaluation] seed`` must differ too)."""
+EVALUATION_SEED_OFFSET = 2200
+"""Default evaluation-fleet master seed = study seed + 2200; the development fleet uses study
+seed + 1, so the two never share a seed (an explicit ``[evaluation] seed`` must differ too).
+Until the pooled prognosis was frozen (issue 22) the offset was 1000: that fleet (seed 1000)
+was read for the published figures of seven studies, so the evaluation fleet got a seed no
+exploration had used. Every evaluation seed and what was read of it: ``docs/results.md``."""
 _ALLOWED = {k: set(v) for k, v in DEFAULT_CONFIG.items()}
 # testing-database options a study may set beyond its defaults (pcm_phm.campaigns.plans):
 # the debris source of a conditions fleet, a mission fleet's climate, particle-size spread and
@@ -275,7 +278,8 @@ def _check_values(cfg: dict[str, Any]) -> None:
 
 
 def evaluation_seed(cfg: dict[str, Any]) -> int:
-    """Master seed of the evaluation fleet: ``[evaluation] seed``, else study seed + 1000."""
+    """Master seed of the evaluation fleet: ``[evaluation] seed``, else study seed +
+    :data:`EVALUATION_SEED_OFFSET`."""
     ev_seed = cfg["evaluation"]["seed"]
     return int(cfg["study"]["seed"]) + EVALUATION_SEED_OFFSET if ev_seed is None else int(ev_seed)
 
