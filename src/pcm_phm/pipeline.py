@@ -357,6 +357,7 @@ class Pipeline:
         prognosis: PrognosisResult,
         training: TrainingSet,
         leave_one_out: bool = False,
+        workers: int = 1,
     ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Step ``baselines``: (figures, prediction tables) of every baseline of
         :mod:`pcm_phm.pcm.baselines` at the prognosis' prediction rows, learnt on the
@@ -372,6 +373,7 @@ class Pipeline:
         tables = fleet_baselines(
             prognosis.predictions, kept, train, self.feature, mm, horizon_fh=st["horizon_fh"],
             alpha=st["alpha"], alpha_ph=st["alpha_ph"], leave_one_out=leave_one_out,
+            workers=workers,
         )  # fmt: skip
         m = prognosis.metrics
         failing = sorted(
@@ -428,7 +430,7 @@ class Pipeline:
         tables: dict[str, Any] = {}
         if train is not None:
             figures, tables = run(
-                "baselines", lambda: self.baselines(fleet, res, train, leave_one_out)
+                "baselines", lambda: self.baselines(fleet, res, train, leave_one_out, workers)
             )
         return FleetResult(
             self.feature, self.measurement_model, det, summary, res, self.hazard, figures, tables

@@ -35,6 +35,7 @@ import pandas as pd
 from pcm_phm.errors import InputError
 from pcm_phm.evaluation import metrics as M
 from pcm_phm.evaluation.scoring import summarise
+from pcm_phm.parallel import fork_map
 from pcm_phm.prognosis import MeasurementModel
 from pcm_phm.prognosis.baselines import (
     CurveTemplates,
@@ -203,6 +204,7 @@ def fleet_baselines(
     alpha_ph: float = 0.1,
     leave_one_out: bool = False,
     names: Sequence[str] = BASELINES,
+    workers: int = 1,
 ) -> dict[str, pd.DataFrame]:
     """Each baseline's prediction table (:data:`PREDICTION_COLUMNS`) at the method's rows.
 
@@ -219,46 +221,75 @@ def fleet_baselines(
         Longest RUL [fh]; later failures are censored (the method's horizon).
     leave_one_out : bool
         ``training`` holds the fleet itself: each history is left out of its own training set.
+    workers : int
+        Histories in this many processes (the tables do not depend on it).
     """
     unknown = [n for n in names if n not in BASELINES]
     if unknown:
         raise InputError("names", unknown, f"baselines among {list(BASELINES)}")
-    out: dict[str, list[dict[str, Any]]] = {n: [] for n in names}
     if not len(predictions):
         return {n: pd.DataFrame(columns=list(PREDICTION_COLUMNS)) for n in names}
     hi = indicator(records[records["history_id"].isin(predictions["history_id"].unique())],
                    feature, mm)  # fmt: skip
     his = {int(g["history_id"].iloc[0]): g for _, g in hi.groupby("history_id", sort=True)}
     everyone = _Learnt(training)
-    for _, rows in predictions.groupby("history_id", sort=True):
+    jobs = [g for _, g in predictions.groupby("history_id", sort=True)]
+
+    def one(rows: pd.DataFrame) -> dict[str, list[dict[str, Any]]]:
         hid = int(rows["history_id"].iloc[0])
         learnt = everyone.without(hid) if leave_one_out else everyone
-        g = his.get(hid)
-        t_obs = g["time_fh"].to_numpy(float) if g is not None else np.zeros(0)
-        z_obs = g["hi"].to_numpy(float) if g is not None else np.zeros(0)
-        t_pred = rows["time_fh"].to_numpy(float)
-        r_true = rows["rul_true_fh"].to_numpy(float)
-        eol = float(rows["eol_fh"].iloc[0])
-        t_det = float(rows["detection_time_fh"].iloc[0])
-        keys = {"history_id": hid, "detection_time_fh": t_det, "eol_fh": eol}
-        sims: list[RULDistribution] = []
-        if "similarity" in names:
-            sims = predict_along(learnt.filter(horizon_fh), t_obs, z_obs, t_pred)
-        for i, (tp, rt) in enumerate(zip(t_pred, r_true, strict=True)):
-            base = {**keys, "time_fh": float(tp), "rul_true_fh": float(rt)}
-            for name in names:
-                if name == "similarity":
-                    row = _distribution_row(sims[i], rt, eol, alpha, alpha_ph)
-                elif name == "exponential":
-                    r = exponential_rul(t_obs, z_obs, float(tp), 1.0, horizon_fh)
-                    row = _point_row(r, rt, eol, alpha, alpha_ph)
-                else:
-                    stat = name.removeprefix("population_")
-                    r = float(population_rul(learnt.lives, tp, stat)[()])
-                    row = _point_row(r, rt, eol, alpha, alpha_ph)
-                row["ra"] = float(M.relative_accuracy(rt, row["rul_median_fh"]))
-                out[name].append({**base, **row})
-    return {n: pd.DataFrame(out[n], columns=list(PREDICTION_COLUMNS)) for n in names}
+        return _history_baselines(rows, his.get(hid), learnt, names, horizon_fh, alpha, alpha_ph)
+
+    out: dict[str, list[dict[str, Any]]] = {n: [] for n in names}
+    for part in fork_map(one, jobs, workers):  # each history alone: the same in any workers
+        for n in names:
+            out[n] += part[n]
+    tables = {n: pd.DataFrame(out[n], columns=list(PREDICTION_COLUMNS)) for n in names}
+    for t in tables.values():
+        t["ra"] = M.relative_accuracy(t["rul_true_fh"].to_numpy(float),
+                                      t["rul_median_fh"].to_numpy(float))  # fmt: skip
+    return tables
+
+
+def _history_baselines(
+    rows: pd.DataFrame,
+    g: pd.DataFrame | None,
+    learnt: _Learnt,
+    names: Sequence[str],
+    horizon_fh: float,
+    alpha: float,
+    alpha_ph: float,
+) -> dict[str, list[dict[str, Any]]]:
+    """The baselines' rows of one history (``rows``: its prediction rows; ``g``: its d̂)."""
+    hid = int(rows["history_id"].iloc[0])
+    t_obs = g["time_fh"].to_numpy(float) if g is not None else np.zeros(0)
+    z_obs = g["hi"].to_numpy(float) if g is not None else np.zeros(0)
+    t_pred = rows["time_fh"].to_numpy(float)
+    r_true = rows["rul_true_fh"].to_numpy(float)
+    eol = float(rows["eol_fh"].iloc[0])
+    keys = {"history_id": hid, "detection_time_fh": float(rows["detection_time_fh"].iloc[0]),
+            "eol_fh": eol}  # fmt: skip
+    out: dict[str, list[dict[str, Any]]] = {n: [] for n in names}
+    sims: list[RULDistribution] = []
+    if "similarity" in names:
+        sims = predict_along(learnt.filter(horizon_fh), t_obs, z_obs, t_pred)
+    population = {
+        n: population_rul(learnt.lives, t_pred, n.removeprefix("population_"))
+        for n in names
+        if n.startswith("population_")
+    }
+    for i, (tp, rt) in enumerate(zip(t_pred, r_true, strict=True)):
+        base = {**keys, "time_fh": float(tp), "rul_true_fh": float(rt)}
+        for name in names:
+            if name == "similarity":
+                row = _distribution_row(sims[i], rt, eol, alpha, alpha_ph)
+            elif name == "exponential":
+                r = exponential_rul(t_obs, z_obs, float(tp), 1.0, horizon_fh)
+                row = _point_row(r, rt, eol, alpha, alpha_ph)
+            else:
+                row = _point_row(float(population[name][i]), rt, eol, alpha, alpha_ph)
+            out[name].append({**base, **row})
+    return out
 
 
 class _Learnt:

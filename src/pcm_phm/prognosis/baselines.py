@@ -46,6 +46,11 @@ the PHME20 training lives span a factor 1.6, the simulated fleets' a factor 8 ar
 covered together with the spread of the templates' own lives)."""
 
 
+NEGLIGIBLE_WEIGHT = 1e-12
+"""Pairs whose posterior weight is below this share of the largest are left out of a similarity
+RUL distribution (with 6000 pairs at most 6e-9 of the mass: speed only)."""
+
+
 def population_rul(lives: Any, age: Any, statistic: str = "mean") -> FloatArray:
     """RUL of the population-life baseline: max(L̄ − age, 0) [time unit].
 
@@ -214,9 +219,10 @@ class SimilarityFilter:
         if alive.any():  # the unit is running at t: the pairs failed before carry no weight
             logw = np.where(alive, logw, -np.inf)
         w = np.exp(logw - logw.max())
-        event = np.maximum(self.time_of_event, t)
+        keep = w > NEGLIGIBLE_WEIGHT  # the pairs the data ruled out (at most K·S·1e-12 of mass)
+        event = np.maximum(self.time_of_event[keep], t)
         event = np.where(event - t > self.horizon, np.inf, event)
-        return RULDistribution(float(t), event, w)
+        return RULDistribution(float(t), event, w[keep])
 
 
 def similarity_distributions(
