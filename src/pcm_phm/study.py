@@ -585,11 +585,13 @@ def run_study(
             from pcm_phm.records.phme20 import plot_validation, validate_phme20
 
             # the quick study (the tests') never reads the held-out validation runs: it scores
-            # leave-one-condition-out on six training runs (two conditions of each size)
+            # leave-one-condition-out on six training runs (two conditions of each size). The
+            # full study reads the validation runs only: the leave-one-condition-out search
+            # that chose the settings is bench/phme20_population_weight.py's (40 s more here)
             quick = bool(cfg.get("quick"))
             res = validate_phme20(
                 pdir,
-                loco=True,
+                loco=quick,
                 validation=not quick,
                 training_samples=(1, 2, 5, 6, 33, 34) if quick else None,
                 workers=local_workers,

@@ -162,3 +162,25 @@ def plot_baselines(metrics: Mapping[str, Any], path: str | os.PathLike[str]) -> 
     fig.tight_layout()
     save_figure_atomic(fig, path, dpi=90)
     return Path(path)
+
+
+def markdown_tables(metrics: Mapping[str, Any]) -> str:
+    """The side-by-side tables as Markdown (``python bench/results_tables.py study-output``
+    prints them for the results document): value and 95 % interval per column."""
+    out = []
+    header = "| predictor | " + " | ".join(label for _, label, _ in COLUMNS) + " |"
+    rule = "|---" * (len(COLUMNS) + 1) + "|"
+    for table in _tables(metrics):
+        out += [f"**{table['title']}**", "", header, rule]
+        for row in table["rows"]:
+            cells = []
+            for cell in row["cells"]:
+                text = "—" if cell["v"] is None else f"{float(cell['v']):.3f}"
+                if cell["ci_raw"] is not None:
+                    lo, hi = cell["ci_raw"]
+                    text += f" [{lo:.3f}, {hi:.3f}]"
+                cells.append(text)
+            name = f"**{row['name']}**" if row["best"] else row["name"]
+            out.append(f"| {name} | " + " | ".join(cells) + " |")
+        out.append("")
+    return "\n".join(out)
