@@ -62,25 +62,6 @@ from pcm_phm.evaluation.intervals import (
 LEVEL = 0.95
 """Confidence level of every interval [-]."""
 
-BOOTSTRAP_STREAMS: tuple[str, ...] = (
-    "ra_mean",
-    "cra",
-    "ph_mean_fh",
-    "coverage_50",
-    "coverage_90",
-    "coverage_50_all",
-    "coverage_90_all",
-    "detection_degradation_median",
-    "ra_lambda",
-    "ra_lambda_0.25",
-    "ra_lambda_0.5",
-    "ra_lambda_0.75",
-    "ra_mean_0.9",
-    "mae_fh",
-)
-"""Figures with a bootstrap interval; the index is the figure's random stream (new figures are
-appended, so that the intervals of the older ones stay as they were)."""
-
 LAMBDA_MEANS: tuple[str, ...] = (
     "ra_lambda",
     "ra_lambda_0.25",
@@ -91,6 +72,20 @@ LAMBDA_MEANS: tuple[str, ...] = (
 )
 """Per-history λ-point figures (:mod:`pcm_phm.evaluation.lambdas`) averaged over the prognosed
 histories that have them (a history detected after some t_λ has no ``ra_lambda``)."""
+
+BOOTSTRAP_STREAMS: tuple[str, ...] = (
+    "ra_mean",
+    "cra",
+    "ph_mean_fh",
+    "coverage_50",
+    "coverage_90",
+    "coverage_50_all",
+    "coverage_90_all",
+    "detection_degradation_median",
+    *LAMBDA_MEANS,
+)
+"""Figures with a bootstrap interval; the index is the figure's random stream (new figures are
+appended, so that the intervals of the older ones stay as they were)."""
 
 COVERAGE_BOUNDS: Mapping[str, tuple[str, str]] = {
     "coverage_50": ("rul_p25_fh", "rul_p75_fh"),

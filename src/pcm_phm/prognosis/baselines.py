@@ -123,7 +123,7 @@ class CurveTemplates:
             keep = np.isfinite(a) & np.isfinite(y) & (a < life)
             a, y = a[keep], y[keep]
             if a.size:
-                y = isotonic(_moving_average(y, smooth))
+                y = isotonic(moving_average(y, smooth))
                 y = np.minimum(y, failure)
             a = np.r_[a, life]
             y = np.r_[y, failure]
@@ -132,7 +132,13 @@ class CurveTemplates:
         return cls(du=du, values=values, lives=lives)
 
 
-def _moving_average(y: FloatArray, width: int) -> FloatArray:
+def moving_average(y: FloatArray, width: int) -> FloatArray:
+    """Centred moving average over ``width`` points (shrinking at the ends).
+
+    >>> moving_average(np.array([0.0, 3.0, 6.0, 9.0]), 3).tolist()
+    [1.5, 3.0, 6.0, 7.5]
+    """
+    y = np.asarray(y, dtype=float)
     if width <= 1 or y.size == 0:
         return y.copy()
     c = np.concatenate([[0.0], np.cumsum(y)])

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
+from pcm_phm.prognosis.baselines import moving_average
 from pcm_phm.prognosis.measurement import isotonic
 from pcm_phm.prognosis.models.hi_template import HIPrior, Templates
 from pcm_phm.records.blocks import Blocks, block_means
@@ -47,21 +48,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-# --------------------------------------------------------------------------------------------
-# smoothing helpers
-def moving_average(y: FloatArray, width: int) -> FloatArray:
-    """Centred moving average over ``width`` points (shrinking at the ends)."""
-    y = np.asarray(y, dtype=float)
-    if width <= 1 or y.size == 0:
-        return y.copy()
-    c = np.concatenate([[0.0], np.cumsum(y)])
-    half = width // 2
-    i = np.arange(y.size)
-    lo = np.maximum(i - half, 0)
-    hi = np.minimum(i + half + 1, y.size)
-    return (c[hi] - c[lo]) / (hi - lo)
 
 
 def template_from_run(
