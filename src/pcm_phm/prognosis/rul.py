@@ -128,6 +128,8 @@ class RULDistribution:
     def mixture(cls, parts: Sequence[RULDistribution], weights: Sequence[float]) -> RULDistribution:
         """The linear pool Σ_j w_j·p_j of distributions predicted at the same time: every part's
         samples, each weighted by its own weight times its part's ``weights[j]`` (normalised).
+        The saved projections are those of the first part that has them (a particle filter's;
+        a similarity posterior projects no state).
 
         >>> a = RULDistribution(10.0, np.array([20.0, 30.0]), np.array([0.5, 0.5]))
         >>> b = RULDistribution(10.0, np.array([50.0]), np.array([1.0]))
@@ -146,7 +148,12 @@ class RULDistribution:
         keep = [i for i in range(len(parts)) if w[i] > 0]
         toe = np.concatenate([parts[i].time_of_event for i in keep])
         ws = np.concatenate([parts[i].weights * (w[i] / w.sum()) for i in keep])
-        return cls(t, toe, ws, method=parts[keep[0]].method)
+        shown = next((p for p in parts if p.trajectory_quantiles is not None), None)
+        return cls(
+            t, toe, ws, method=parts[keep[0]].method,
+            trajectory_times=shown.trajectory_times if shown is not None else None,
+            trajectory_quantiles=shown.trajectory_quantiles if shown is not None else None,
+        )  # fmt: skip
 
     def to_pandas(self) -> Any:
         """The samples as a DataFrame (``time_of_event``, ``rul``, ``weight``)."""
