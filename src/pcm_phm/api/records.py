@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 import warnings
@@ -78,12 +79,21 @@ class AssessResult:
         Run name -> detection time [time unit] (NaN when no fault was declared).
     weak_prior : bool
         True when no training run was given (see :func:`weak_prior_message`).
+    failed_time : dict
+        Run name -> time of the first block at or above the failure ΔP [time unit] (NaN when
+        none): from then on the rows read RUL 0, replace now.
+    flags : dict
+        Run name -> the samples and blocks the monitor left out or flagged
+        (:attr:`pcm_phm.records.monitor.Monitor.flagged`: dropouts, stuck, outliers,
+        negative_blocks, locked_out).
     """
 
     table: pd.DataFrame
     time_unit: str
     detection_time: dict[str, float] = field(default_factory=dict)
     weak_prior: bool = False
+    failed_time: dict[str, float] = field(default_factory=dict)
+    flags: dict[str, dict[str, int]] = field(default_factory=dict)
 
     def to_pandas(self) -> pd.DataFrame:
         """The table (a copy)."""
@@ -207,6 +217,10 @@ def assess(
     from pcm_phm.records.assess import AssessConfig, assess_run, learn_prior
     from pcm_phm.records.readers import ColumnSpec, dp_to_pa, read_runs
 
+    if isinstance(files, str | os.PathLike):  # one path, not the characters of its name
+        files = [files]
+    if isinstance(train, str | os.PathLike):
+        train = [train]
     if not files:
         raise InputError("files", list(files), "at least one recorded run")
     if not isinstance(time_unit, str) or not _TIME_UNIT.match(time_unit):
@@ -235,11 +249,13 @@ def assess(
         warnings.warn(weak_prior_message(config), UserWarning, stacklevel=2)
     prior = learn_prior(train_runs, failure_pa, config) if train_runs else None
     u = time_unit
-    frames, detection = [], {}
+    frames, detection, failed, flags = [], {}, {}, {}
     bar = tqdm(runs, desc="assess", unit="run", file=sys.stderr, disable=not progress)
     for run in bar:
         res = assess_run(run, failure_pa, prior, config)
         detection[run.name] = float(res.detection_time)
+        failed[run.name] = float(res.failed_time)
+        flags[run.name] = dict(res.flagged)
         df = res.to_pandas()
         censored = df["rul_censored"].to_numpy(dtype=float)
         frames.append(
@@ -261,7 +277,7 @@ def assess(
             )
         )
     table = pd.concat(frames, ignore_index=True)[list(assess_columns(u))]
-    return AssessResult(table, u, detection, weak_prior=not train_runs)
+    return AssessResult(table, u, detection, not train_runs, failed, flags)
 
 
 @dataclass(frozen=True)

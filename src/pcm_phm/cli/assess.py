@@ -15,6 +15,8 @@ only the samples before t, never the length or the end of the file. :func:`pcm_p
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 from typing import Any
 
 from pcm_phm.cli._util import add_command, add_overwrite, output_path, seed_arg
@@ -51,6 +53,9 @@ def run(args: argparse.Namespace) -> int:
                 f"({', '.join(args.train)}); put the FILEs first or end the --train list with --",
             )  # fmt: skip
         raise InputError("FILE", "(none)", "at least one recorded run to assess")
+    inputs = {Path(f).resolve() for f in [*args.files, *(args.train or [])]}
+    if Path(args.out).resolve() in inputs:  # --overwrite never destroys a recording
+        raise InputError("--out", args.out, "a file other than the recordings read (FILE, --train)")
     out = output_path("--out", args.out, (".csv",), args.overwrite)
     result = assess(
         args.files,
@@ -90,6 +95,19 @@ def run(args: argparse.Namespace) -> int:
                 f"{last[f'rul_median_{u}']:.6g} {u}{capped}"
             )
         print(f"  {name}: {detected}{rul}")
+        failed = result.failed_time.get(name, float("nan"))
+        if failed == failed:
+            print(f"warning: {name}: the dP is at or above --failure-dp from {failed:.6g} {u} "
+                  "on: RUL 0, replace the filter now", file=sys.stderr)  # fmt: skip
+            if failed <= float(rows[f"time_{u}"].iloc[0]):
+                print(f"warning: {name}: the recording starts at or above --failure-dp: the "
+                      "filter was already clogged (or the unit of --failure-dp or --dp-unit is "
+                      "wrong)", file=sys.stderr)  # fmt: skip
+        neg = result.flags.get(name, {}).get("negative_blocks", 0)
+        if neg:
+            print(f"warning: {name}: the dP is below 0 beyond its noise in {neg} block(s): "
+                  "upstream and downstream swapped, or a wrong zero? Such blocks do not mean a "
+                  "clean filter", file=sys.stderr)  # fmt: skip
     return 0
 
 

@@ -12,6 +12,7 @@ Everything time-like is in the file's own time unit.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -68,6 +69,8 @@ class RunAssessment:
     threshold_pa: float
     distributions: tuple[RULDistribution | None, ...] = field(default=(), repr=False)
     physics_distributions: tuple[RULDistribution | None, ...] = field(default=(), repr=False)
+    failed_time: float = math.nan
+    flagged: dict[str, int] = field(default_factory=dict)
     blocks: Blocks | None = field(default=None, repr=False)
     hi_estimate_pa: FloatArray | None = field(default=None, repr=False)
 
@@ -150,6 +153,8 @@ def assess_run(
         threshold_pa=mon.threshold_pa,
         distributions=mon.distributions if keep_distributions else (),
         physics_distributions=mon.physics_distributions if keep_distributions else (),
+        failed_time=mon.failed_time,
+        flagged=mon.flagged,
         blocks=mon.blocks,
         hi_estimate_pa=mon.hi_estimate_pa,
     )

@@ -27,6 +27,10 @@ STUCK_RUN = 5
 """A reading repeated this many times in a row (bit for bit) is stuck: from the 5th repeat on its
 samples are left out. A live transducer's noise makes even two equal consecutive readings rare
 (PHME20: at most 2 in a row at 10 Hz); estimate, not tuned on any scored run."""
+NEGATIVE_SIGMAS = 5.0
+"""A block whose mean is below 0 by more than this many standard errors is a negative pressure
+drop beyond the sensor's noise (a flow cannot run up a filter: the ports are swapped, or the
+zero is wrong); counted, never read as a clean filter by the caller. Estimate."""
 SCALE_BLOCKS = 20
 """Blocks whose MADs make the noise scale of the spike test (20 s at 1-s blocks)."""
 OUTLIER_MADS = 5.0
@@ -91,6 +95,7 @@ class BlockAverager:
         self.dropouts = 0
         self.stuck = 0
         self.outliers = 0
+        self.negative = 0  # blocks whose mean lies below 0 by more than NEGATIVE_SIGMAS
 
     def _index(self, t: FloatArray) -> NDArray[np.int64]:
         return np.floor((t - self.t0) / self.block_dt + 1e-9).astype(np.int64)
@@ -103,6 +108,10 @@ class BlockAverager:
             stamps.append(self.t0 + (self._k + 1) * self.block_dt)
             self._level = float(z[keep].mean())
             self._live = bool(z.size > 1 and np.ptp(z[keep]) > 0)
+            n = int(keep.sum())
+            spread = float(np.std(z[keep])) if n > 1 else 0.0
+            if self._level < 0 and -self._level > NEGATIVE_SIGMAS * spread / np.sqrt(n):
+                self.negative += 1  # a pressure drop below 0 beyond its noise: ports swapped?
             means.append(self._level)
         if self._flow_n:
             self._flow_max = max(self._flow_max, self._flow_sum / self._flow_n)

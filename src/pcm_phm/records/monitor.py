@@ -32,6 +32,9 @@ Pipeline, per sample then per block:
    failure (first passage of dP above the failure threshold, frozen weights). RUL beyond the
    horizon (``horizon_factor`` × the longest training life, or × max(elapsed, the assumed
    life) without training) is reported as the horizon and counted in ``rul_censored``.
+   A block at or above the failure ΔP is an absolute state, whatever the baseline and from the
+   first block on: the alarm is raised and every later row reads RUL 0 (replace now; latched,
+   ``failed_time``).
    With training runs the prediction is pooled with their similarity posterior
    (:func:`population_filter`, fed the same blocks; weight ``population_weight``): the
    population and the unit together.
@@ -264,6 +267,7 @@ class Monitor:
         self._next_report = math.nan
         self.detection_time = math.nan
         self._alarm = False
+        self.failed_time = math.nan  # first block at or above the failure dP (latched)
         self._rows = _Rows()
         self._dists: list[RULDistribution | None] = []
         self._physics_dists: list[RULDistribution | None] = []
@@ -426,6 +430,12 @@ class Monitor:
             self._bz.append(z)
             if self._similarity is not None:
                 self._similarity.update(t, z)
+            if z >= self.failure_dp_pa and not math.isfinite(self.failed_time):
+                # an absolute state, whatever the baseline: the filter is at its end of life
+                self.failed_time = t
+                if not self._alarm:
+                    self._alarm = True
+                    self.detection_time = t
             conf = math.nan
             if self._baseline is None and self.config.baseline == "run":
                 n = len(self._bz)
@@ -462,6 +472,14 @@ class Monitor:
         r.time.append(t)
         r.alarm.append(self._alarm)
         r.confidence.append(conf)
+        if math.isfinite(self.failed_time):  # at or past the failure dP: replace now
+            for col in ("rul_mean", "rul_median", "rul_p05", "rul_p95", "rul_censored"):
+                getattr(r, col).append(0.0)
+            now = RULDistribution(float(t), np.array([float(t)]), np.array([1.0]))
+            self._dists.append(now if self.keep_distributions else None)
+            keep_physics = self.keep_distributions and self._similarity is not None
+            self._physics_dists.append(now if keep_physics else None)
+            return
         if not self._alarm or self._pf is None:
             for col in ("rul_mean", "rul_median", "rul_p05", "rul_p95", "rul_censored"):
                 getattr(r, col).append(nan)
@@ -514,12 +532,15 @@ class Monitor:
     def flagged(self) -> dict[str, int]:
         """Samples left out of the blocks so far: ``dropouts`` (readings of 0), ``stuck``
         (repeated readings), ``outliers`` (spikes), ``locked_out`` (outside the temperature
-        window) (:class:`~pcm_phm.records.blocks.BlockAverager`)."""
+        window); and ``negative_blocks``, blocks whose mean dP is below 0 beyond its noise
+        (swapped ports or a wrong zero: nothing a clean filter reads)
+        (:class:`~pcm_phm.records.blocks.BlockAverager`)."""
         b = self._blocks
         return {
             "dropouts": b.dropouts if b is not None else 0,
             "stuck": b.stuck if b is not None else 0,
             "outliers": b.outliers if b is not None else 0,
+            "negative_blocks": b.negative if b is not None else 0,
             "locked_out": self.locked_out,
         }
 
