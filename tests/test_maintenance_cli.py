@@ -73,6 +73,7 @@ def test_api_result_object(quick_study: Path, tmp_path: Path) -> None:
         (["--intervals", "300,-100"], "--intervals=-100.0 is not valid"),
         (["--inspection-interval", "-5"], "--inspection-interval=-5.0 is not valid"),
         (["--years", "0"], "--years=0.0 is not valid"),
+        (["--utilisation", "30000"], "--utilisation=30000.0 is not valid"),  # > 24 h a day
         (["--margin", "1000"], "--margin=1000.0 is not valid"),
         (["--p-values", "0.1,2"], "--p-values=2.0 is not valid"),
         (["--feature", "F_xx"], "--study="),

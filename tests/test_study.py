@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -95,6 +96,10 @@ def test_quick_study_beats_the_population_baseline_on_the_same_predictions(
     assert (quick_study / "figures" / "report_baselines.png").stat().st_size > 1000
     table = pd.read_parquet(quick_study / "prognosis_F_co" / "baselines.parquet")
     pred = pd.read_parquet(quick_study / "prognosis_F_co" / "predictions.parquet")
+    # no inf in a table: the censored part of a RUL distribution is reported at the horizon
+    numbers = pred.select_dtypes("number")
+    assert np.isfinite(numbers.to_numpy(float)).all()
+    assert (pred["rul_p95_fh"] <= 25_000.0).all() and (pred["rul_mean_fh"] <= 25_000.0).all()
     for _, g in table.groupby("baseline"):
         assert (
             g[["history_id", "time_fh"]]

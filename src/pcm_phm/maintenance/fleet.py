@@ -41,6 +41,10 @@ if TYPE_CHECKING:  # pragma: no cover
 HOURS_PER_YEAR = 8760.0
 
 
+HOURS_PER_DAY = 24.0
+"""Hours in a day: no helicopter flies more on a flying day [h]."""
+
+
 @dataclass(frozen=True)
 class FleetSpec:
     """The simulated fleet and its maintenance opportunities.
@@ -79,6 +83,13 @@ class FleetSpec:
                 raise InputError(name, v, "a number > 0")
         if self.flying_days_per_year > 366:
             raise InputError("flying_days_per_year", self.flying_days_per_year, "at most 366")
+        most = HOURS_PER_DAY * float(self.flying_days_per_year)
+        if self.utilisation_fh_per_year > most:  # a year has 8784 h at most, a day 24
+            raise InputError(
+                "utilisation_fh_per_year", self.utilisation_fh_per_year,
+                f"at most 24 fh on each of the {self.flying_days_per_year:g} flying days a year "
+                f"({most:g} fh)",
+            )  # fmt: skip
         x = self.inspection_interval_fh
         if isinstance(x, bool) or not isinstance(x, int | float) or not x > 0:
             raise InputError("inspection_interval_fh", x, "a number of flight hours > 0")

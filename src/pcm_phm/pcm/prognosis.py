@@ -491,13 +491,18 @@ def _prediction_row(
     settings: PrognosisSettings,
     common: Mapping[str, float],
 ) -> dict[str, Any]:
-    """One prediction row (:attr:`PrognosisResult.predictions`) from its RUL distribution."""
-    p05, p25, p50, p75, p95 = dist.percentile([5.0, 25.0, 50.0, 75.0, 95.0])
+    """One prediction row (:attr:`PrognosisResult.predictions`) from its RUL distribution.
+
+    The part of the distribution censored at the prediction horizon (no failure within
+    ``settings.horizon_fh``) is reported at the horizon: the mean and the percentiles are
+    finite, lower bounds of the uncensored ones when ``censored_fraction`` > 0."""
+    cap = float(settings.horizon_fh)
+    p05, p25, p50, p75, p95 = np.minimum(dist.percentile([5.0, 25.0, 50.0, 75.0, 95.0]), cap)
     return {
         "history_id": history_id,
         "time_fh": t,
         "rul_true_fh": r_true,
-        "rul_mean_fh": dist.mean,
+        "rul_mean_fh": float(np.dot(dist.weights, np.minimum(dist.samples, cap))),
         "rul_median_fh": float(p50),
         "rul_p05_fh": float(p05),
         "rul_p25_fh": float(p25),
