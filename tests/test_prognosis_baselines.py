@@ -148,8 +148,8 @@ def test_leaving_one_out_by_dropping_rows_equals_learning_without_it() -> None:
 
     mm = _mm()
     train = TrainingSet.from_records(_fleet(4, [600.0, 800.0, 1000.0, 1300.0]), "F", mm)
-    dropped = _Learnt(train).without(2)
-    direct = _Learnt(train.without(2))
+    dropped = _Learnt.learn(train).without(2)
+    direct = _Learnt.learn(train.without(2))
     assert dropped.noise == pytest.approx(direct.noise, rel=1e-9)
     assert dropped.lives.tolist() == direct.lives.tolist()
     k = np.repeat(np.arange(3, dtype=np.intp), 50)

@@ -232,7 +232,7 @@ def fleet_baselines(
     hi = indicator(records[records["history_id"].isin(predictions["history_id"].unique())],
                    feature, mm)  # fmt: skip
     his = {int(g["history_id"].iloc[0]): g for _, g in hi.groupby("history_id", sort=True)}
-    everyone = _Learnt(training)
+    everyone = _Learnt.learn(training)
     jobs = [g for _, g in predictions.groupby("history_id", sort=True)]
 
     def one(rows: pd.DataFrame) -> dict[str, list[dict[str, Any]]]:
@@ -298,30 +298,29 @@ class _Learnt:
     Built once; :meth:`without` leaves one history out by dropping its template row and its
     noise sums (the same numbers as learning from the others, without smoothing them again)."""
 
-    def __init__(self, training: TrainingSet) -> None:
-        self.ids = training.ids
-        self.templates = CurveTemplates.from_curves(training.curves, failure=1.0)
-        self.stats = noise_stats(self.templates, training)
-        self._set()
-
-    def _set(self) -> None:
-        self.lives = self.templates.lives
-        self.noise = noise_from_stats(self.stats)
+    def __init__(self, ids: np.ndarray, templates: CurveTemplates, stats: np.ndarray) -> None:
+        self.ids = ids
+        self.templates = templates
+        self.stats = stats
+        self.lives = templates.lives
+        self.noise = noise_from_stats(stats)
         spread = float(np.std(np.log(self.lives))) if self.lives.size > 1 else 0.3
         self.log_speed_std = max(spread, 0.05)
+
+    @classmethod
+    def learn(cls, training: TrainingSet) -> _Learnt:
+        """Templates and noise sums of every history of ``training``."""
+        templates = CurveTemplates.from_curves(training.curves, failure=1.0)
+        return cls(training.ids, templates, noise_stats(templates, training))
 
     def without(self, history_id: int) -> _Learnt:
         """The same learning without ``history_id`` (itself if it is not in the set)."""
         keep = self.ids != int(history_id)
         if keep.all():
             return self
-        out = object.__new__(_Learnt)
         tpl = self.templates
-        out.ids = self.ids[keep]
-        out.templates = CurveTemplates(tpl.du, tpl.values[keep], tpl.lives[keep])
-        out.stats = self.stats[keep]
-        out._set()
-        return out
+        dropped = CurveTemplates(tpl.du, tpl.values[keep], tpl.lives[keep])
+        return _Learnt(self.ids[keep], dropped, self.stats[keep])
 
     def filter(self, horizon_fh: float) -> SimilarityFilter:
         """A new unit's similarity filter (age 0 at time 0: a new element)."""
@@ -349,7 +348,7 @@ class PopulationModel:
         self.training = training
         self.weight = float(weight)
         self.leave_one_out = bool(leave_one_out)
-        self._learnt = _Learnt(training)
+        self._learnt = _Learnt.learn(training)
 
     def filter(self, history_id: int, horizon_fh: float) -> SimilarityFilter:
         """A new similarity filter for history ``history_id``."""
