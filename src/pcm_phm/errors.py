@@ -7,6 +7,7 @@ value received and what is allowed. The CLI turns it into a one-line message and
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 
@@ -36,3 +37,32 @@ def require_fields(
         value = getattr(obj, name)
         if not (value > lower if strict else value >= lower):
             raise InputError(name, value, allowed)
+
+
+def is_number(value: Any) -> bool:
+    """True for a real number that is not a bool: Python ``int``/``float`` and numpy scalars
+    (``np.float32(0.3)``, ``np.int64(5)``), which register as :class:`numbers.Real`.
+
+    >>> import numpy as np
+    >>> is_number(np.float32(0.3)), is_number(2), is_number(True), is_number("1")
+    (True, True, False, False)
+    """
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | _np_bool())
+
+
+def is_integer(value: Any) -> bool:
+    """True for an integer that is not a bool: Python ``int`` and numpy integer scalars.
+
+    >>> import numpy as np
+    >>> is_integer(np.int64(5)), is_integer(5.0), is_integer(False)
+    (True, False, False)
+    """
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool | _np_bool())
+
+
+def _np_bool() -> type:
+    """numpy's bool scalar type if numpy is already imported (``import pcm_phm`` stays light)."""
+    import sys
+
+    np = sys.modules.get("numpy")
+    return np.bool_ if np is not None else bool  # type: ignore[no-any-return]

@@ -16,8 +16,9 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer, is_number
 from pcm_phm.io import write_json_atomic
+from pcm_phm.reprs import short_repr
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -88,9 +89,9 @@ class PipelineConfig:
         from pcm_phm.detection import get_detector
 
         p = self.particles
-        if isinstance(p, bool) or not isinstance(p, int) or p < 2:
+        if not is_integer(p) or p < 2:
             raise InputError("particles", p, "an integer >= 2")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+        if not is_integer(self.seed) or self.seed < 0:
             raise InputError("seed", self.seed, "an integer >= 0")
         if self.method not in PREDICTION_METHODS:
             raise InputError("method", self.method, f"one of {list(PREDICTION_METHODS)}")
@@ -98,7 +99,7 @@ class PipelineConfig:
             raise InputError("threshold", self.threshold, f"one of {list(THRESHOLDS)}")
         get_detector(self.detector)
         pw = self.population_weight
-        if isinstance(pw, bool) or not isinstance(pw, int | float) or not 0.0 <= pw <= 1.0:
+        if not is_number(pw) or not 0.0 <= pw <= 1.0:
             raise InputError("population_weight", pw, "a weight in [0, 1]")
         w = self.oil_temperature_window_c
         if w is not None and not (len(w) == 2 and float(w[0]) < float(w[1])):
@@ -137,6 +138,8 @@ class FleetResult:
     hazard : (float, float)
         The hazard zone on the degradation [-].
     """
+
+    __repr__ = short_repr
 
     feature: str
     measurement_model: MeasurementModel

@@ -9,6 +9,7 @@ models and returns a :class:`SimulationResult` with ``to_pandas()`` and ``plot()
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +19,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer, is_number
 from pcm_phm.io import save_figure_atomic
 from pcm_phm.physics.faults import (
     Fault,
@@ -31,6 +32,7 @@ from pcm_phm.physics.fluid import P_ATM_PA, FluidLaw, get_fluid
 from pcm_phm.physics.model import Snapshot, initial_state, pack_parameters, run_snapshot
 from pcm_phm.physics.params import PCMParams, default_params
 from pcm_phm.physics.sensors import measure
+from pcm_phm.reprs import short_repr
 from pcm_phm.scenarios.conditions import Condition, demanded_speeds, get_condition
 
 ACTUATORS = ("mra1", "mra2", "mra3", "tra")
@@ -74,6 +76,8 @@ class SimulationResult:
     ``occlusion`` [-]; ``condition``; ``temperature_c`` [degC]; ``seed``; ``snapshot`` (the
     integrator-rate record, kept only with ``keep_raw``); ``info`` (run metadata).
     """
+
+    __repr__ = short_repr
 
     time_s: NDArray[np.float64]
     sensors: dict[str, NDArray[Any]]
@@ -132,21 +136,40 @@ class SimulationResult:
 
 
 def _validate(occlusion: Any, duration: Any) -> tuple[float, float]:
-    if (
-        isinstance(occlusion, bool)
-        or not isinstance(occlusion, int | float)
-        or not math.isfinite(occlusion)
-        or not 0.0 <= occlusion <= 1.0
-    ):
+    if not is_number(occlusion) or not math.isfinite(occlusion) or not 0.0 <= occlusion <= 1.0:
         raise InputError("occlusion", occlusion, "a number in [0, 1]")
-    if (
-        isinstance(duration, bool)
-        or not isinstance(duration, int | float)
-        or not math.isfinite(duration)
-        or duration <= 0
-    ):
+    if not is_number(duration) or not math.isfinite(duration) or duration <= 0:
         raise InputError("duration", duration, "a number of seconds > 0")
     return float(occlusion), float(duration)
+
+
+# Bytes per integrator step: the demanded speeds (4 actuators, float64) and about three
+# temporaries of the command synthesis; the decimated outputs (~40 channels) come on top.
+_BYTES_PER_STEP = 4 * 8 * 4
+_BYTES_PER_OUTPUT = 40 * 8 * 3
+
+
+def _available_memory_bytes() -> float:
+    """Physical memory available now [B] (Linux ``sysconf``; +inf where unknown)."""
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return math.inf
+
+
+def _check_memory(duration: Any, n_steps: int, decim: int) -> None:
+    """Refuse a snapshot whose arrays would not fit in half the available memory (instead of a
+    MemoryError deep in the integrator)."""
+    need = n_steps * _BYTES_PER_STEP + (n_steps // decim) * _BYTES_PER_OUTPUT
+    avail = 0.5 * _available_memory_bytes()
+    if need > avail:
+        per_s = need / float(duration)
+        raise InputError(
+            "duration", duration,
+            f"at most {avail / per_s:.4g} s on this machine (a snapshot needs about "
+            f"{per_s / 2**20:.3g} MiB per simulated second; simulate a long record as several "
+            "snapshots with consecutive seeds)",
+        )  # fmt: skip
 
 
 def _mission_phase(mission: str | None, phase: str | None) -> tuple[Any, Any] | None:
@@ -223,8 +246,7 @@ def simulate(
     """
     occ, dur = _validate(occlusion, duration)
     if temperature_c is not None and (
-        isinstance(temperature_c, bool)
-        or not isinstance(temperature_c, int | float)
+        not is_number(temperature_c)
         or not math.isfinite(temperature_c)
         or not T_MIN_C <= temperature_c <= T_MAX_C
     ):
@@ -255,6 +277,7 @@ def simulate(
     if n_main < decim:
         raise InputError("duration", duration, f"at least one output sample ({dt * decim:g} s)")
     n_total = n_settle + n_main
+    _check_memory(duration, n_total, decim)
     if demands_m_s is None and mission_phase is not None:
         from pcm_phm.scenarios.missions import default_missions
         from pcm_phm.scenarios.pilot import phase_speed_demands
@@ -347,7 +370,7 @@ def simulate(
         occ,
         cond.name,
         temp,
-        seed if isinstance(seed, int) else None,
+        int(seed) if is_integer(seed) else None,
         snap if keep_raw else None,
         info,
     )

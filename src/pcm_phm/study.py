@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from pcm_phm import __version__
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer, is_number
 from pcm_phm.io import json_safe, write_json_atomic
 
 DEFAULT_CONFIG: dict[str, Any] = {
@@ -212,16 +212,14 @@ def _check_values(cfg: dict[str, Any]) -> None:
             "config.prognosis.method", cfg["prognosis"]["method"], "first_passage or orchard"
         )
     n = cfg["prognosis"]["particles"]
-    if isinstance(n, bool) or not isinstance(n, int) or n < 10:
+    if not is_integer(n) or n < 10:
         raise InputError("config.prognosis.particles", n, "an integer >= 10")
     seed = cfg["study"]["seed"]
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if not is_integer(seed) or seed < 0:
         raise InputError("config.study.seed", seed, "an integer >= 0")
     ev = cfg["evaluation"]
     ev_seed = ev["seed"]
-    if ev_seed is not None and (
-        isinstance(ev_seed, bool) or not isinstance(ev_seed, int) or ev_seed < 0
-    ):
+    if ev_seed is not None and (not is_integer(ev_seed) or ev_seed < 0):
         raise InputError("config.evaluation.seed", ev_seed, "an integer >= 0")
     if evaluation_seed(cfg) == seed + 1:
         raise InputError(
@@ -231,27 +229,25 @@ def _check_values(cfg: dict[str, Any]) -> None:
         )
     for key in ("histories", "healthy_histories"):
         n = ev[key]
-        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        if not is_integer(n) or n < 0:
             raise InputError(f"config.evaluation.{key}", n, "an integer >= 0")
     if ev["histories"] + ev["healthy_histories"] < 1:
         raise InputError("config.evaluation.histories", ev["histories"], "at least one history")
     scfg = cfg["sensor_study"]
     acc = scfg["accuracies_fs"]
-    if not isinstance(acc, list) or any(
-        isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a <= 1 for a in acc
-    ):
+    if not isinstance(acc, list) or any(not is_number(a) or not 0 < a <= 1 for a in acc):
         raise InputError(
             "config.sensor_study.accuracies_fs", acc, "a list of fractions of full scale in (0, 1]"
         )
     n = scfg["particles"]
-    if isinstance(n, bool) or not isinstance(n, int) or n < 10:
+    if not is_integer(n) or n < 10:
         raise InputError("config.sensor_study.particles", n, "an integer >= 10")
     fcfg = cfg["fault_study"]
     if not isinstance(fcfg["enabled"], bool):
         raise InputError("config.fault_study.enabled", fcfg["enabled"], "true or false")
     for key, least in (("histories", 1), ("filter_histories", 0)):
         n = fcfg[key]
-        if isinstance(n, bool) or not isinstance(n, int) or n < least:
+        if not is_integer(n) or n < least:
             raise InputError(f"config.fault_study.{key}", n, f"an integer >= {least}")
     mcfg = cfg["maintenance"]
     if mcfg["feature"] is not None and mcfg["feature"] not in feats:
@@ -271,7 +267,7 @@ def _check_values(cfg: dict[str, Any]) -> None:
     h = ev["healthy_max_fh"]
     step = cfg["testing"]["step_fh"]
     step = float(step) if isinstance(step, int | float) and not isinstance(step, bool) else 0.0
-    if h is not None and (isinstance(h, bool) or not isinstance(h, int | float) or not h >= step):
+    if h is not None and (not is_number(h) or not h >= step):
         raise InputError(
             "config.evaluation.healthy_max_fh", h, f"a number of flight hours >= step_fh ({step})"
         )

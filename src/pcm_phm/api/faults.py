@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from pcm_phm.api._common import PathLike
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer
 
 FAULT_FILES = ("faults.json", "false_alarms.png", "confusion.png")
 
@@ -121,14 +121,10 @@ def run_fault_study(
         raise InputError(
             "out_dir", str(out), f"a folder without {old[0].name} (overwrite=True replaces it)"
         )
-    if (
-        isinstance(filter_histories, bool)
-        or not isinstance(filter_histories, int)
-        or (filter_histories < 0)
-    ):
+    if not is_integer(filter_histories) or (filter_histories < 0):
         raise InputError("filter_histories", filter_histories, "an integer >= 0")
     n_train = max(3, histories) if training_histories is None else training_histories
-    if isinstance(n_train, bool) or not isinstance(n_train, int) or n_train < 1:
+    if not is_integer(n_train) or n_train < 1:
         raise InputError("training_histories", training_histories, "an integer >= 1")
     specs = list(faults) if faults else default_faults()
     plan = fault_plan(specs, histories, seed)

@@ -9,7 +9,8 @@ from typing import TYPE_CHECKING, Any
 
 from pcm_phm.api._common import PathLike, finite_or_none
 from pcm_phm.api.databases import check_feature, feature_tables
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer
+from pcm_phm.reprs import short_repr
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -38,6 +39,8 @@ class RankingResult:
     model : FeatureModel
         The feature model fitted on the feature-selection database.
     """
+
+    __repr__ = short_repr
 
     table: pd.DataFrame
     model: FeatureModel
@@ -146,7 +149,7 @@ def detect(
     from pcm_phm.detection.run import resampled_false_alarm_rate
 
     spec = get_detector(detector)
-    if isinstance(fa_resamples, bool) or not isinstance(fa_resamples, int) or fa_resamples < 0:
+    if not is_integer(fa_resamples) or fa_resamples < 0:
         raise InputError("fa_resamples", fa_resamples, "an integer >= 0")
     if window is not None and "window" not in spec.defaults:
         raise InputError("window", window, f"no window option for {spec.name}")
@@ -157,9 +160,7 @@ def detect(
         options["persistence"] = persistence
     if reference_records is not None:
         if reference_records != "auto" and (
-            isinstance(reference_records, bool)
-            or not isinstance(reference_records, int)
-            or reference_records < 0
+            not is_integer(reference_records) or int(reference_records) < 0
         ):
             raise InputError("reference_records", reference_records, "an integer >= 0 or 'auto'")
         options["reference_records"] = reference_records

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pcm_phm.api._common import PathLike
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer
 
 if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.maintenance.run import MaintenanceResult
@@ -107,7 +107,7 @@ def run_maintenance(
     from pcm_phm.maintenance.policies import POLICIES
     from pcm_phm.maintenance.run import P_SWEEP, SCHEDULED_INTERVALS_FH, run_on_study
 
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if not is_integer(seed) or seed < 0:
         raise InputError("seed", seed, "an integer >= 0")
     spec = FleetSpec(
         helicopters=helicopters, years=years, utilisation_fh_per_year=utilisation_fh_per_year,

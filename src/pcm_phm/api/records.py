@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pcm_phm.api._common import PathLike
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer, is_number
+from pcm_phm.reprs import short_repr
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -87,6 +88,8 @@ class AssessResult:
         (:attr:`pcm_phm.records.monitor.Monitor.flagged`: dropouts, stuck, outliers,
         negative_blocks, locked_out).
     """
+
+    __repr__ = short_repr
 
     table: pd.DataFrame
     time_unit: str
@@ -227,11 +230,7 @@ def assess(
         raise InputError("time_unit", time_unit, "a unit name of letters and digits, e.g. s, h")
     if str(dp_unit).strip().lower() not in DP_UNITS:
         raise InputError("dp_unit", dp_unit, f"one of {list(DP_UNITS)}")
-    if (
-        isinstance(failure_dp, bool)
-        or not isinstance(failure_dp, int | float)
-        or not failure_dp > 0
-    ):
+    if not is_number(failure_dp) or not failure_dp > 0:
         raise InputError("failure_dp", failure_dp, "a positive pressure in dp_unit")
     unit = str(dp_unit).strip().lower()
     spec = ColumnSpec(
@@ -293,6 +292,8 @@ class ValidationResult:
         ``ra_mean_0.9``, ``ra_mean``, ``coverage_90`` [-], ``mae_s`` [s], each with ``_ci``),
         per-run results under ``runs``, ``elapsed_s`` [s].
     """
+
+    __repr__ = short_repr
 
     data: dict[str, Any]
 
@@ -364,7 +365,7 @@ def validate_phme20(
     from pcm_phm.records.phme20 import find_data_dir
     from pcm_phm.records.phme20 import validate_phme20 as _validate
 
-    if isinstance(particles, bool) or not isinstance(particles, int) or particles < 2:
+    if not is_integer(particles) or particles < 2:
         raise InputError("particles", particles, "an integer >= 2")
     folder = find_data_dir(data_dir)
     config = AssessConfig(n_particles=particles, predict_every=2.0, seed=seed)

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pcm_phm.api._common import PathLike
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer, is_number
 
 if TYPE_CHECKING:  # pragma: no cover
     from collections.abc import Sequence
@@ -94,7 +94,7 @@ def simulate(
     from pcm_phm.scenarios.conditions import get_condition
     from pcm_phm.simulation import simulate as _simulate
 
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if not is_integer(seed) or seed < 0:
         raise InputError("seed", seed, "an integer >= 0")
     if mission is None:
         get_condition(condition)
@@ -142,14 +142,9 @@ def mission_commands(
     from pcm_phm.scenarios.missions import default_missions, draw_flight
     from pcm_phm.scenarios.pilot import command_sequence
 
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if not is_integer(seed) or seed < 0:
         raise InputError("seed", seed, "an integer >= 0")
-    if (
-        isinstance(step, bool)
-        or not isinstance(step, int | float)
-        or not math.isfinite(step)
-        or not 1e-3 <= step <= 0.25
-    ):
+    if not is_number(step) or not math.isfinite(step) or not 1e-3 <= step <= 0.25:
         raise InputError("step", step, "a step in [0.001, 0.25] s")
     lib = default_missions()
     m = lib.mission(mission)

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 from pcm_phm.api._common import PathLike
 from pcm_phm.errors import InputError
+from pcm_phm.reprs import short_repr
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -26,6 +27,8 @@ class StudyResult:
     out_dir : Path
         The study folder; the report is ``out_dir / "report.html"``.
     """
+
+    __repr__ = short_repr
 
     summary: dict[str, Any]
     out_dir: Path

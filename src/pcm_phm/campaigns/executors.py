@@ -38,7 +38,7 @@ import pandas as pd
 from threadpoolctl import threadpool_limits
 
 from pcm_phm.campaigns.storage import ChunkSpec
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer
 
 MAX_RESUBMITS = 2
 """Times a Dask chunk cancelled while its cluster runs on is submitted again (a worker lost
@@ -389,7 +389,7 @@ def make_executor(workers: int | None = None, scheduler: str | None = None) -> C
         return DaskExecutor(scheduler)
     if workers is None:
         workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    if not is_integer(workers) or workers < 1:
         raise InputError("workers", workers, "an integer >= 1")
     if workers == 1:
         return InProcessExecutor()

@@ -63,6 +63,7 @@ from pcm_phm.detection.baseline import Baseline
 from pcm_phm.detection.detectors import alarm_flags, get_detector, resolve_options
 from pcm_phm.errors import InputError
 from pcm_phm.features.definitions import FEATURES
+from pcm_phm.reprs import short_repr
 
 
 def _finite_or_none(x: Any) -> Any:
@@ -91,6 +92,8 @@ class DetectionResult:
     traces: per ``history_id`` a DataFrame with ``time_fh``, ``value`` (the feature),
         ``value_aligned`` (after :func:`recentre`, what the detector compares), ``confidence`` [0-1], ``fault``, ``alarm``, ``degradation``.
     """
+
+    __repr__ = short_repr
 
     feature: str
     detector: str

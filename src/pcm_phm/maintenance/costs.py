@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_number
 
 DEFAULT_COSTS = Path(__file__).with_name("costs.toml")
 REPLACEMENT_KINDS = ("inspection", "check", "unscheduled")
@@ -133,7 +133,7 @@ def load_costs(path: str | os.PathLike[str] | None = None) -> CostTable:
         if not isinstance(entry, dict) or not {"value", "unit", "source"} <= set(entry):
             raise InputError(f"costs.{name}", entry, "a table {value, unit, source}")
         v = entry["value"]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0:
+        if not is_number(v) or not v >= 0:
             raise InputError(f"costs.{name}", v, "a number >= 0")
         values[name], units[name], sources[name] = (
             float(v),

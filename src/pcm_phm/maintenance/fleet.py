@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer, is_number
 from pcm_phm.maintenance.costs import CostTable
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -75,11 +75,11 @@ class FleetSpec:
 
     def __post_init__(self) -> None:
         n = self.helicopters
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        if not is_integer(n) or n < 1:
             raise InputError("helicopters", n, "an integer >= 1")
         for name in ("years", "utilisation_fh_per_year", "flying_days_per_year"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+            if not is_number(v) or not v > 0:
                 raise InputError(name, v, "a number > 0")
         if self.flying_days_per_year > 366:
             raise InputError("flying_days_per_year", self.flying_days_per_year, "at most 366")
@@ -91,7 +91,7 @@ class FleetSpec:
                 f"({most:g} fh)",
             )  # fmt: skip
         x = self.inspection_interval_fh
-        if isinstance(x, bool) or not isinstance(x, int | float) or not x > 0:
+        if not is_number(x) or not x > 0:
             raise InputError("inspection_interval_fh", x, "a number of flight hours > 0")
         k = x / self.fh_per_day
         if abs(k - round(k)) > 1e-6 or round(k) < 1:
@@ -101,7 +101,7 @@ class FleetSpec:
                 f"a multiple of the flight hours per day ({self.fh_per_day:g} fh)",
             )
         s = self.seed
-        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+        if not is_integer(s) or s < 0:
             raise InputError("seed", s, "an integer >= 0")
 
     @property

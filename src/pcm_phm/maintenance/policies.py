@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_number
 from pcm_phm.maintenance.fleet import FleetLives, FleetSpec, eol_removal_checks
 
 POLICIES = (
@@ -69,7 +69,7 @@ class Scheduled:
 
     def __post_init__(self) -> None:
         T = self.interval_fh
-        if isinstance(T, bool) or not isinstance(T, int | float) or not T > 0:
+        if not is_number(T) or not T > 0:
             raise InputError("interval_fh", T, "a replacement interval > 0 fh")
         if T < self.spec.fh_per_day:
             raise InputError(
@@ -192,7 +192,7 @@ class CBMRisk:
     def of(cls, lives: FleetLives, spec: FleetSpec, margin_fh: float = 10.0) -> CBMRisk:
         """The risks of ``lives`` on ``spec``'s checks and inspections."""
         m = margin_fh
-        if isinstance(m, bool) or not isinstance(m, int | float) or not m >= 0:
+        if not is_number(m) or not m >= 0:
             raise InputError("margin_fh", m, "a number of flight hours >= 0")
         longest = float(lives.horizons_fh[-1]) if lives.horizons_fh.size else np.inf
         room = longest - lives.step_fh - max(spec.fh_per_day, spec.inspection_interval_fh)
@@ -224,7 +224,7 @@ class ConditionBased:
     name: str = "condition_based"
 
     def __post_init__(self) -> None:
-        if isinstance(self.p, bool) or not isinstance(self.p, int | float) or not 0 < self.p < 1:
+        if not is_number(self.p) or not 0 < self.p < 1:
             raise InputError("p", self.p, "a probability in (0, 1)")
 
     @property

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_number
 from pcm_phm.evaluation.intervals import DEFAULT_N_BOOT
 from pcm_phm.maintenance.costs import CostTable
 from pcm_phm.maintenance.fleet import (
@@ -51,6 +51,7 @@ from pcm_phm.maintenance.policies import (
     check_policies,
     weibull_optimal_interval,
 )
+from pcm_phm.reprs import short_repr
 
 SCHEDULED_INTERVALS_FH = (
     500.0,
@@ -174,6 +175,8 @@ class MaintenanceResult:
         Fleet spec, cost table, feature, lives, timings [s].
     """
 
+    __repr__ = short_repr
+
     evaluation: pd.DataFrame
     development: pd.DataFrame
     weibull: WeibullOptimum | None
@@ -292,7 +295,7 @@ def run_on_study(
     for t in intervals:
         Scheduled(t, spec)  # checks the value
     for p in p_values:
-        if isinstance(p, bool) or not isinstance(p, int | float) or not 0 < p < 1:
+        if not is_number(p) or not 0 < p < 1:
             raise InputError("p_values", p, "probabilities in (0, 1)")
     paths = study_paths(study_dir, feature)
     dev = load_lives(paths["dev_db"], paths["dev_pred"])

@@ -53,6 +53,7 @@ from pcm_phm.prognosis import (
 )
 from pcm_phm.prognosis.run import FilterSettings, run_history
 from pcm_phm.prognosis.tuning import snapshot_noise_fraction
+from pcm_phm.reprs import short_repr
 
 COVARIATE_TERMS: tuple[tuple[str, str], ...] = (
     ("log", "q_actuators_lvdt_m3s"),
@@ -149,6 +150,8 @@ class PrognosisResult:
         With a population model, ``{"particle_filter": the physics filter's own predictions}``
         (same columns as ``predictions``, same rows), scored beside the pooled prediction.
     """
+
+    __repr__ = short_repr
 
     predictions: pd.DataFrame
     tracks: pd.DataFrame

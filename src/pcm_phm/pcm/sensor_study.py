@@ -35,6 +35,7 @@ import pandas as pd
 
 from pcm_phm.errors import InputError
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.reprs import short_repr
 
 DP_COLUMN = "dp_hp_filter_pa"
 TRUE_COLUMN = "true_dp_hp_filter_pa"
@@ -87,6 +88,8 @@ class SensorStudyResult:
     particles : int
         Particles of the filter.
     """
+
+    __repr__ = short_repr
 
     rows: list[dict[str, Any]]
     base_accuracy_fs: float

@@ -42,7 +42,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_number
 from pcm_phm.physics.fluid import FluidLaw, get_fluid
 from pcm_phm.physics.params import PCMParams, SensorSpec
 
@@ -360,7 +360,7 @@ def resolve_faults(faults: Iterable[Fault | str], params: PCMParams) -> tuple[Fa
             raise InputError("faults", f.where, f"no place for {f.kind} (KIND:SEVERITY)")
         sev = f.severity
         lo, hi = severity_range(kind, f.where, params)
-        if isinstance(sev, bool) or not isinstance(sev, int | float) or not math.isfinite(sev):
+        if not is_number(sev) or not math.isfinite(sev):
             raise InputError("faults", sev, f"a finite severity of {f.kind} [{kind.unit}]")
         if not lo <= sev <= hi:
             at = f"{f.kind}:{f.where}" if f.where else f.kind

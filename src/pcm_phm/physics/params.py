@@ -15,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, get_type_hints
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_integer, is_number
 
 
 @dataclass(frozen=True)
@@ -255,7 +255,7 @@ _FRACTIONS = {
 
 
 def _check_number(path: str, value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if not is_number(value) or not math.isfinite(value):
         raise InputError(path, value, "a finite number")
     if name in _MAY_BE_ZERO:
         if value < 0:
@@ -273,7 +273,7 @@ def _convert(path: str, name: str, hint: Any, value: Any) -> Any:
             raise InputError(path, value, "true or false")
         return value
     if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        if not is_integer(value) or value <= 0:
             raise InputError(path, value, "a positive integer")
         return value
     if hint is str:
@@ -354,7 +354,7 @@ def _sensor_spec(path: str, raw: Any) -> SensorSpec:
 
 
 def _check_any(path: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if not is_number(value) or not math.isfinite(value):
         raise InputError(path, value, "a finite number")
     return float(value)
 

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
+from pcm_phm.reprs import short_repr
 
 FloatArray = NDArray[np.float64]
 
@@ -46,6 +47,8 @@ class RULDistribution:
     trajectory_quantiles : ndarray (3, m, n_states), optional
         Weighted 5 %, 50 % and 95 % quantiles of the projected states at ``trajectory_times``.
     """
+
+    __repr__ = short_repr
 
     t_prediction: float
     time_of_event: FloatArray

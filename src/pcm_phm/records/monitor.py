@@ -54,13 +54,14 @@ from numpy.typing import NDArray
 
 from pcm_phm.detection.baseline import Baseline
 from pcm_phm.detection.streaming import StreamingDetector
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_number
 from pcm_phm.prognosis.baselines import SimilarityFilter
 from pcm_phm.prognosis.filter import ParticleFilter
 from pcm_phm.prognosis.models.hi_template import HIDegradationModel, HIPrior
 from pcm_phm.prognosis.rul import RULDistribution
 from pcm_phm.records.blocks import BlockAverager, Blocks
 from pcm_phm.records.hi_model import default_prior
+from pcm_phm.reprs import short_repr
 
 FloatArray = NDArray[np.float64]
 OUTPUT_COLUMNS = (
@@ -172,7 +173,7 @@ class AssessConfig:
                 "oil_temperature_window_c", w, "None or (low, high) in degC, low < high"
             )
         pw = self.population_weight
-        if isinstance(pw, bool) or not isinstance(pw, int | float) or not 0.0 <= pw <= 1.0:
+        if not is_number(pw) or not 0.0 <= pw <= 1.0:
             raise InputError("population_weight", pw, "a weight in [0, 1]")
 
     def detector_options(self) -> dict[str, Any]:
@@ -227,6 +228,8 @@ class Monitor:
     >>> bool(b["alarm"].any()), list(a.columns)[:3]
     (True, ['time', 'alarm', 'confidence'])
     """
+
+    __repr__ = short_repr
 
     def __init__(
         self,

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_number
 
 NOMINAL_SUPPLY_PA = 2.07e7  # 207 bar (3000 psi) [Pa]
 COMMAND_STEP_S = 1.0e-3  # grid of the command synthesis [s]
@@ -51,12 +51,7 @@ class Condition:
 
 def check_number(path: str, v: Any, lo: float, hi: float) -> float:
     """``v`` as a float if it is a finite number in [lo, hi], else an InputError naming ``path``."""
-    if (
-        isinstance(v, bool)
-        or not isinstance(v, int | float)
-        or not math.isfinite(v)
-        or not lo <= v <= hi
-    ):
+    if not is_number(v) or not math.isfinite(v) or not lo <= v <= hi:
         raise InputError(path, v, f"a number in [{lo}, {hi}]")
     return float(v)
 
