@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from pcm_phm.errors import InputError, is_integer, is_number
+from pcm_phm.errors import InputError, is_number
 from pcm_phm.io import save_figure_atomic
 from pcm_phm.physics.faults import (
     Fault,
@@ -370,7 +370,7 @@ def simulate(
         occ,
         cond.name,
         temp,
-        int(seed) if is_integer(seed) else None,
+        int(seed) if isinstance(seed, int | np.integer) else None,
         snap if keep_raw else None,
         info,
     )
