@@ -249,8 +249,47 @@ def feature_tables(fs_db: PathLike, test_db: PathLike) -> tuple[Any, Any, Any, d
 
     fs, fs_manifest = read_database(fs_db, "fs_db", "feature-selection")
     test, test_manifest = read_database(test_db, "test_db", "testing")
+    check_same_design(("fs_db", fs_manifest), ("test_db", test_manifest))
     model = FeatureModel.fit(fs, fluid=str(fs_manifest.get("fluid", "MIL-PRF-5606")))
     return with_features(fs, model), with_features(test, model), model, test_manifest
+
+
+DESIGN_KEYS = ("tables", "fluid", "rated_flow_m3s")
+"""What makes two databases the same PCM design: the digest of the parameter, condition and
+uncertainty tables they were simulated with (``config.tables``), the fluid and the filter's
+rated flow. A feature's healthy baseline from one design read against histories of another
+raises an alarm on every history (a false-alarm rate of 1)."""
+
+
+def check_same_design(*named: tuple[str, dict[str, Any]]) -> None:
+    """:class:`InputError` on the second database of ``(field, manifest)`` pairs whose design
+    (:data:`DESIGN_KEYS`) differs from the first's; keys a manifest lacks are not compared.
+
+    >>> a = {"config": {"tables": "0c08"}, "fluid": "MIL-PRF-5606"}
+    >>> check_same_design(("fs_db", a), ("test_db", {"config": {"tables": "77aa"}}))
+    Traceback (most recent call last):
+    pcm_phm.errors.InputError: test_db='tables 77aa' is not valid: a database of the same PCM design as fs_db (tables 0c08): both built from the same parameter tables and package
+    """
+
+    def design(manifest: dict[str, Any]) -> dict[str, Any]:
+        cfg = manifest.get("config") if isinstance(manifest.get("config"), dict) else {}
+        out = {"tables": cfg.get("tables")} if cfg.get("tables") is not None else {}
+        for key in DESIGN_KEYS[1:]:
+            if manifest.get(key) is not None:
+                out[key] = manifest[key]
+        return out
+
+    (field0, m0), *rest = named
+    d0 = design(m0)
+    for field, m in rest:
+        d = design(m)
+        for key in DESIGN_KEYS:
+            if key in d and key in d0 and d[key] != d0[key]:
+                raise InputError(
+                    field, f"{key} {d[key]}",
+                    f"a database of the same PCM design as {field0} ({key} {d0[key]}): both "
+                    "built from the same parameter tables and package",
+                )  # fmt: skip
 
 
 def check_feature(feature: str, fs: Any, test: Any) -> None:

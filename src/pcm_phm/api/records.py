@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -20,7 +19,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 
 DP_UNITS = ("pa", "kpa", "bar", "psi", "psid")
-_TIME_UNIT = re.compile(r"^[A-Za-z][A-Za-z0-9]*$")
 
 
 def assess_columns(time_unit: str) -> tuple[str, ...]:
@@ -143,6 +141,7 @@ def assess(
     temperature_col: str | None = None,
     train: Sequence[PathLike] = (),
     time_unit: str = "s",
+    out_time_unit: str | None = None,
     particles: int = 1000,
     predict_every: float | None = None,
     block_dt: float | None = None,
@@ -164,7 +163,7 @@ def assess(
     failure_dp : float
         Failure filter dP, in ``dp_unit``.
     time_col : str
-        Time column; its unit is kept (state it with ``time_unit``).
+        Time column, in ``time_unit``.
     dp_unit : str
         Unit of the pressure columns: ``pa``, ``kpa``, ``bar``, ``psi`` or ``psid`` (psi
         differential, the same factor as psi).
@@ -181,7 +180,13 @@ def assess(
     train : sequence of path, default ()
         Run-to-failure runs to learn the prior from (same columns and units).
     time_unit : str, default "s"
-        Name of the files' time unit, used in the column names (``time_s``, ``rul_median_s``).
+        Unit of the files' time column (and of ``predict_every``, ``block_dt``,
+        ``baseline_span``): ``us``, ``ms``, ``s``, ``min`` or ``h`` (other spellings such as
+        ``minutes`` are accepted). Refused when the column header states another
+        (``"Time(s)"``). The runs are assessed in seconds.
+    out_time_unit : str, optional
+        Unit of the output times and RULs (the column names ``time_<u>``, ``rul_median_<u>``);
+        default ``time_unit``. The values are converted.
     particles : int, default 1000
         Particles of the filter.
     predict_every : float, optional
@@ -218,7 +223,8 @@ def assess(
     from tqdm import tqdm
 
     from pcm_phm.records.assess import AssessConfig, assess_run, learn_prior
-    from pcm_phm.records.readers import ColumnSpec, dp_to_pa, read_runs
+    from pcm_phm.records.checks import scale_flags, time_unit_factor
+    from pcm_phm.records.readers import ColumnSpec, dp_to_pa, pa_to_dp, read_runs
 
     if isinstance(files, str | os.PathLike):  # one path, not the characters of its name
         files = [files]
@@ -226,37 +232,69 @@ def assess(
         train = [train]
     if not files:
         raise InputError("files", list(files), "at least one recorded run")
-    if not isinstance(time_unit, str) or not _TIME_UNIT.match(time_unit):
-        raise InputError("time_unit", time_unit, "a unit name of letters and digits, e.g. s, h")
+    u_in, s_per_in = time_unit_factor("time_unit", time_unit, time_col)
+    u, s_per_out = time_unit_factor(
+        "out_time_unit", u_in if out_time_unit is None else out_time_unit
+    )
     if str(dp_unit).strip().lower() not in DP_UNITS:
         raise InputError("dp_unit", dp_unit, f"one of {list(DP_UNITS)}")
     if not is_number(failure_dp) or not failure_dp > 0:
         raise InputError("failure_dp", failure_dp, "a positive pressure in dp_unit")
+    if not is_integer(particles) or particles < 2:
+        raise InputError("particles", particles, "an integer >= 2")
     unit = str(dp_unit).strip().lower()
     spec = ColumnSpec(
         time_col=time_col, dp_unit=unit, dp_col=dp_col, p_up_col=p_up_col,
         p_down_col=p_down_col, flow_col=flow_col, temperature_col=temperature_col,
     )  # fmt: skip
+
+    def seconds(v: float | None) -> float | None:  # a duration in time_unit -> [s]
+        return None if v is None or not is_number(v) or s_per_in == 1.0 else float(v) * s_per_in
+
     config = AssessConfig(
-        n_particles=particles, seed=seed, predict_every=predict_every, baseline=baseline,
-        baseline_span=baseline_span, block_dt=block_dt,
+        n_particles=particles, seed=seed, predict_every=seconds(predict_every) or predict_every,
+        baseline=baseline, baseline_span=seconds(baseline_span) or baseline_span,
+        block_dt=seconds(block_dt) or block_dt,
     )  # fmt: skip
     failure_pa = float(dp_to_pa(float(failure_dp), unit))
-    runs = read_runs([Path(f) for f in files], spec)
-    train_runs = read_runs([Path(f) for f in train], spec) if len(train) else []
+    runs = _in_seconds(read_runs([Path(f) for f in files], spec), s_per_in)
+    train_runs = _in_seconds(read_runs([Path(f) for f in train], spec), s_per_in) if train else []
     if not train_runs:
         warnings.warn(weak_prior_message(config), UserWarning, stacklevel=2)
-    prior = learn_prior(train_runs, failure_pa, config) if train_runs else None
-    u = time_unit
+    try:
+        prior = learn_prior(train_runs, failure_pa, config) if train_runs else None
+    except InputError as exc:
+        if exc.field != "train":
+            raise
+        highest = max(float(np.max(r.dp_pa)) for r in train_runs if r.name == exc.value)
+        raise InputError(
+            "train", exc.value,
+            f"{exc.allowed} (its highest dP is {float(pa_to_dp(highest, unit)):.6g} {unit} "
+            f"against failure_dp {failure_dp:g} {unit}: are they in the same unit?)",
+        ) from None  # fmt: skip
+    train_dt = (
+        float(np.median([np.median(np.diff(r.time)) for r in train_runs if r.time.size > 1]))
+        if train_runs
+        else None
+    )
     frames, detection, failed, flags = [], {}, {}, {}
     bar = tqdm(runs, desc="assess", unit="run", file=sys.stderr, disable=not progress)
     for run in bar:
         res = assess_run(run, failure_pa, prior, config)
-        detection[run.name] = float(res.detection_time)
-        failed[run.name] = float(res.failed_time)
+        detection[run.name] = float(res.detection_time) / s_per_out
+        failed[run.name] = float(res.failed_time) / s_per_out
         flags[run.name] = dict(res.flagged)
+        for flag in scale_flags(
+            run, failure_pa, _healthy_span(run, config, prior), prior, train_dt
+        ):
+            flags[run.name][flag.key] = 1
+            warnings.warn(f"{run.name}: {flag.message}", UserWarning, stacklevel=2)
         df = res.to_pandas()
         censored = df["rul_censored"].to_numpy(dtype=float)
+        if s_per_out != 1.0:  # [s] -> out_time_unit (untouched when both are seconds)
+            for column in ("time", "rul_mean", "rul_median", "rul_p05", "rul_p95"):
+                df[column] = df[column] / s_per_out
+
         frames.append(
             pd.DataFrame(
                 {
@@ -277,6 +315,29 @@ def assess(
         )
     table = pd.concat(frames, ignore_index=True)[list(assess_columns(u))]
     return AssessResult(table, u, detection, not train_runs, failed, flags)
+
+
+def _in_seconds(runs: list[Any], s_per_unit: float) -> list[Any]:
+    """The runs with their times in seconds (the same objects when they already are)."""
+    from dataclasses import replace
+
+    return runs if s_per_unit == 1.0 else [replace(r, time=r.time * s_per_unit) for r in runs]
+
+
+def _healthy_span(run: Any, config: Any, prior: Any) -> float:
+    """The Monitor's healthy baseline span [s] (:class:`~pcm_phm.records.monitor.Monitor`)."""
+    import numpy as np
+
+    from pcm_phm.records.monitor import BASELINE_LIFE_FRACTION, DEFAULT_BASELINE_BLOCKS
+
+    if config.baseline_span is not None:
+        return float(config.baseline_span)
+    if prior is not None and np.size(prior.lives):
+        return BASELINE_LIFE_FRACTION * float(np.min(prior.lives))
+    dt = config.block_dt
+    if dt is None:
+        dt = 10.0 * float(np.median(np.diff(run.time))) if run.time.size > 1 else 1.0
+    return DEFAULT_BASELINE_BLOCKS * float(dt)
 
 
 @dataclass(frozen=True)

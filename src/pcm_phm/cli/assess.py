@@ -1,7 +1,7 @@
 """``pcm-phm assess``: detection and RUL prognosis on recorded runs (CSV or Parquet).
 
-One output CSV (``--out``), always with the same columns, times in the input's time unit
-``U`` (``--time-unit``, default ``s``): ``run, time_U, alarm, confidence, rul_mean_U,
+One output CSV (``--out``), always with the same columns, times in the unit ``U``
+(``--out-time-unit``, default ``--time-unit``, the input's, default ``s``; converted): ``run, time_U, alarm, confidence, rul_mean_U,
 rul_median_U, rul_p05_U, rul_p95_U, rul_censored_fraction, rul_capped, replace_before_U``.
 RULs are empty before detection; ``replace_before_U`` is the latest time at which a replacement
 keeps the risk of reaching the failure ΔP first at or below 5 % (time + rul_p05); ``rul_censored_fraction`` is the share of the RUL distribution beyond the
@@ -26,7 +26,7 @@ from pcm_phm.io import atomic_path
 DESCRIPTION = """\
 Causal detection and RUL prognosis on recorded runs (CSV or Parquet).
 
-Output columns (U = --time-unit, the unit of --time-col):
+Output columns (U = --out-time-unit, default --time-unit, the unit of --time-col):
   run, time_U, alarm, confidence, rul_mean_U, rul_median_U, rul_p05_U, rul_p95_U,
   rul_censored_fraction (share of the RUL distribution beyond the horizon, reported as it),
   rul_capped (the median is at the horizon: the true RUL is at least that),
@@ -69,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
         temperature_col=args.temperature_col,
         train=args.train or (),
         time_unit=args.time_unit,
+        out_time_unit=args.out_time_unit,
         particles=args.particles,
         predict_every=args.predict_every,
         block_dt=args.block_dt,
@@ -120,7 +121,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--time-col", required=True, metavar="COL", help="time column")
     p.add_argument(
         "--time-unit", default="s", metavar="U",
-        help="unit of --time-col, used in the output column names (time_U, rul_median_U)",
+        help="unit of --time-col and of the time options: us, ms, s, min or h (refused when "
+        "the column header states another, e.g. 'Time(s)')",
+    )  # fmt: skip
+    p.add_argument(
+        "--out-time-unit", metavar="U",
+        help="unit of the output times and RULs (time_U, rul_median_U; converted); default "
+        "--time-unit",
     )  # fmt: skip
     p.add_argument("--dp-col", metavar="COL", help="filter differential-pressure column")
     p.add_argument("--p-up-col", metavar="COL", help="upstream pressure column (with --p-down-col)")

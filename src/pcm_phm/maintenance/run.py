@@ -18,8 +18,10 @@ independent units: every helicopter draws from the same 50 lives.
 
 from __future__ import annotations
 
+import math
 import os
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -331,6 +333,13 @@ def run_on_study(
             table["parameter"], MANUAL_INTERVAL_FH
         )
     savings = _savings(dev_t, ev_t, outcomes_by["evaluation"], counts_by["evaluation"])
+    short = span_warning(spec, dev, ev)
+    if short is not None:  # no saving is stated on a span that wears nothing out
+        warnings.warn(short, UserWarning, stacklevel=2)
+        savings = [
+            {"against": s["against"], "condition_based_p": None, "note": f"not stated: {short}"}
+            for s in savings
+        ]
     info = {
         "feature": feature,
         "fleet_spec": spec.to_json(),
@@ -339,15 +348,39 @@ def run_on_study(
         "margin_fh": float(margin_fh),
         "lives": {
             "development": {"n": dev.n, "mean_fh": float(np.mean(dev.eol_fh)),
-                            "min_fh": float(np.min(dev.eol_fh))},
+                            "min_fh": float(np.min(dev.eol_fh)),
+                            "max_fh": float(np.max(dev.eol_fh))},
             "evaluation": {"n": ev.n, "mean_fh": float(np.mean(ev.eol_fh)),
-                           "min_fh": float(np.min(ev.eol_fh))},
+                           "min_fh": float(np.min(ev.eol_fh)),
+                           "max_fh": float(np.max(ev.eol_fh))},
         },  # fmt: skip
+        "span_warning": short,
         "intervals": f"95 % bootstrap over failing histories ({n_boot} resamples, paired)",
         "timings_s": {"load_and_fit": round(t_load, 3),
                       "total": round(time.perf_counter() - t0, 3)},
     }  # fmt: skip
     return MaintenanceResult(ev_t, dev_t, weibull, selection, savings, info)
+
+
+def span_warning(spec: FleetSpec, *fleets: FleetLives) -> str | None:
+    """Why the policies cannot be compared on ``spec``'s span, or None when they can.
+
+    Each helicopter flies ``years x utilisation`` [fh]. When that is shorter than the longest
+    life of the fleets, some filters can never reach their end of life in the span, and the
+    cost per fh of every policy is dominated by the lives cut off at its end (the quick study's
+    3000 fh gave three policies 0.000 EUR/fh): the comparison would state a saving that is not
+    there.
+    """
+    span_fh = float(spec.years) * float(spec.utilisation_fh_per_year)
+    longest = max(float(np.max(f.eol_fh)) for f in fleets)
+    if span_fh >= longest:
+        return None
+    return (
+        f"each helicopter flies {span_fh:.6g} fh ({spec.years:g} years x "
+        f"{spec.utilisation_fh_per_year:g} fh/year), less than the longest filter life "
+        f"{longest:.6g} fh: fly at least {math.ceil(longest / spec.utilisation_fh_per_year)} "
+        "years (--years) for a comparison of the policies"
+    )
 
 
 def _savings(

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, get_type_hints
 
 from pcm_phm.errors import InputError, is_integer, is_number
+from pcm_phm.physics.units import si_factor
 
 
 @dataclass(frozen=True)
@@ -312,12 +313,41 @@ def _build(cls: type, table: Any, prefix: str, sources: dict[str, str]) -> Any:
         if not isinstance(entry, dict) or not {"value", "unit", "source"} <= set(entry):
             raise InputError(path, entry, "an entry { value = ..., unit = ..., source = ... }")
         hint = hints[f.name]
+        si_unit = reference_units().get(path)
+        factor = 1.0 if si_unit is None else si_factor(path, entry["unit"], si_unit)
+        value = entry["value"] if factor == 1.0 else _scaled(path, entry["value"], factor)
         if hint is SensorSpec:
-            kwargs[f.name] = _sensor_spec(path, entry["value"])
+            kwargs[f.name] = _sensor_spec(path, value)
         else:
-            kwargs[f.name] = _convert(path, f.name, hint, entry["value"])
-        sources[path] = f"{entry['unit']} | {entry['source']}"
+            kwargs[f.name] = _convert(path, f.name, hint, value)
+        unit = entry["unit"] if factor == 1.0 else f"{si_unit} (from {entry['unit']})"
+        sources[path] = f"{unit} | {entry['source']}"
     return cls(**kwargs)
+
+
+_REFERENCE_UNITS: dict[str, str] = {}
+
+
+def reference_units() -> dict[str, str]:
+    """Each entry's unit in the packaged ``params.toml`` (``"pump.speed_rad_s"`` → ``"rad/s"``):
+    the SI unit a user file's entries are converted to (:func:`pcm_phm.physics.units.si_factor`).
+    """
+    if not _REFERENCE_UNITS:
+        text = resources.files("pcm_phm.physics").joinpath("params.toml").read_text()
+        for section, table in tomllib.loads(text).items():
+            for key, entry in table.items():
+                if isinstance(entry, dict) and isinstance(entry.get("unit"), str):
+                    _REFERENCE_UNITS[f"{section}.{key}"] = entry["unit"]
+    return _REFERENCE_UNITS
+
+
+def _scaled(path: str, value: Any, factor: float) -> Any:
+    """``value`` (a number or a list of numbers) times ``factor``; other values are refused."""
+    if is_number(value):
+        return float(value) * factor
+    if isinstance(value, list) and value and all(is_number(v) for v in value):
+        return [float(v) * factor for v in value]
+    raise InputError(path, value, "a number or a list of numbers (its unit converts)")
 
 
 def _sensor_spec(path: str, raw: Any) -> SensorSpec:

@@ -224,6 +224,9 @@ class SimilarityFilter:
         alive = self.time_of_event > t
         if alive.any():  # the unit is running at t: the pairs failed before carry no weight
             logw = np.where(alive, logw, -np.inf)
+        if not np.isfinite(logw.max()):  # the data ruled out every pair (nothing like them was
+            # trained on, e.g. another time scale): no posterior, the surviving pairs alike
+            logw = np.where(alive, 0.0, -np.inf) if alive.any() else np.zeros_like(logw)
         w = np.exp(logw - logw.max())
         keep = w > NEGLIGIBLE_WEIGHT  # the pairs the data ruled out (at most K·S·1e-12 of mass)
         event = np.maximum(self.time_of_event[keep], t)

@@ -54,7 +54,7 @@ from numpy.typing import NDArray
 
 from pcm_phm.detection.baseline import Baseline
 from pcm_phm.detection.streaming import StreamingDetector
-from pcm_phm.errors import InputError, is_number
+from pcm_phm.errors import InputError, is_integer, is_number
 from pcm_phm.prognosis.baselines import SimilarityFilter
 from pcm_phm.prognosis.filter import ParticleFilter
 from pcm_phm.prognosis.models.hi_template import HIDegradationModel, HIPrior
@@ -153,12 +153,10 @@ class AssessConfig:
             raise InputError("baseline", self.baseline, "'run' or 'train'")
         if not (0.0 < self.quantile < 1.0 and 0.0 < self.fraction <= 1.0):
             raise InputError("quantile/fraction", (self.quantile, self.fraction), "in (0, 1)")
-        if self.window < 1 or self.persistence < 1 or self.n_particles < 2:
-            raise InputError(
-                "window/persistence/n_particles",
-                (self.window, self.persistence, self.n_particles),
-                "window >= 1, persistence >= 1, n_particles >= 2",
-            )
+        for name, least in (("window", 1), ("persistence", 1), ("n_particles", 2)):
+            v = getattr(self, name)
+            if not is_integer(v) or v < least:
+                raise InputError(name, v, f"an integer >= {least}")
         for name in ("block_dt", "predict_every", "baseline_span", "reference_flow"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):

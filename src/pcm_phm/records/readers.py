@@ -3,8 +3,9 @@
 A recorded run is a table with a time column, the filter differential pressure (one ``dp``
 column, or an upstream and a downstream pressure whose difference is taken,
 ``dp = p_up - p_down``) and optional flow and temperature columns. Pressures are converted to
-[Pa] at this edge (1 psi = 6894.757 Pa, 1 bar = 1e5 Pa); the time column keeps the unit of the
-file (seconds, hours, flight hours ...), and every result computed from it is in that unit.
+[Pa] at this edge (1 psi = 6894.757 Pa, 1 bar = 1e5 Pa); the time column is read as it is
+(:func:`pcm_phm.api.assess` converts it from the stated ``time_unit`` to seconds,
+:mod:`pcm_phm.records.checks`).
 
 Every problem in a file raises :class:`pcm_phm.errors.InputError` naming the file and what is
 wrong: a missing or unreadable file, a missing column (with the list of the available ones), a
