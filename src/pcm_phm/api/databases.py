@@ -272,7 +272,8 @@ def check_same_design(*named: tuple[str, dict[str, Any]]) -> None:
     """
 
     def design(manifest: dict[str, Any]) -> dict[str, Any]:
-        cfg = manifest.get("config") if isinstance(manifest.get("config"), dict) else {}
+        raw = manifest.get("config")
+        cfg: dict[str, Any] = raw if isinstance(raw, dict) else {}
         out = {"tables": cfg.get("tables")} if cfg.get("tables") is not None else {}
         for key in DESIGN_KEYS[1:]:
             if manifest.get(key) is not None:
