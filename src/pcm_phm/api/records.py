@@ -84,7 +84,13 @@ class AssessResult:
     flags : dict
         Run name -> the samples and blocks the monitor left out or flagged
         (:attr:`pcm_phm.records.monitor.Monitor.flagged`: dropouts, stuck, outliers,
-        negative_blocks, locked_out).
+        negative_blocks, locked_out) and the scale flags of
+        :func:`pcm_phm.records.checks.scale_flags` (failure_dp_scale, starts_clogged,
+        time_scale) when raised.
+    scores : dict or None
+        With ``score=True``: ``summary`` (:func:`pcm_phm.records.phme20.summarise`: ``method``
+        and ``baselines.<name>`` with ``ra_lambda`` and its interval...), ``runs`` (per run),
+        ``not_scored`` (runs that never reach the failure ΔP), all in seconds.
     """
 
     __repr__ = short_repr
@@ -95,6 +101,7 @@ class AssessResult:
     weak_prior: bool = False
     failed_time: dict[str, float] = field(default_factory=dict)
     flags: dict[str, dict[str, int]] = field(default_factory=dict)
+    scores: dict[str, Any] | None = None
 
     def to_pandas(self) -> pd.DataFrame:
         """The table (a copy)."""
@@ -149,6 +156,7 @@ def assess(
     baseline_span: float | None = None,
     seed: int = 0,
     progress: bool = False,
+    score: bool = False,
 ) -> AssessResult:
     """Causal detection and RUL prognosis on recorded runs (CSV or Parquet files).
 
@@ -203,6 +211,12 @@ def assess(
         Random seed of the particle filter.
     progress : bool, default False
         A progress bar over the runs on stderr.
+    score : bool, default False
+        Score the runs whose end of life is in the file (their dP reaches ``failure_dp``: the
+        end of life is the first such sample, known after the fact) at Saxena's λ points, the
+        method beside the baselines on the same prediction times
+        (:func:`pcm_phm.records.phme20.score_run`; population life, similarity and the particle
+        filter need ``train``): ``AssessResult.scores``, in seconds.
 
     Returns
     -------
@@ -279,8 +293,11 @@ def assess(
     )
     frames, detection, failed, flags = [], {}, {}, {}
     bar = tqdm(runs, desc="assess", unit="run", file=sys.stderr, disable=not progress)
+    scored: list[dict[str, Any]] = []
     for run in bar:
-        res = assess_run(run, failure_pa, prior, config)
+        res = assess_run(run, failure_pa, prior, config, keep_distributions=score)
+        if score and np.isfinite(run.first_crossing(failure_pa)):
+            scored.append(_score(run, res, failure_pa, prior, config))
         detection[run.name] = float(res.detection_time) / s_per_out
         failed[run.name] = float(res.failed_time) / s_per_out
         flags[run.name] = dict(res.flagged)
@@ -314,7 +331,29 @@ def assess(
             )
         )
     table = pd.concat(frames, ignore_index=True)[list(assess_columns(u))]
-    return AssessResult(table, u, detection, not train_runs, failed, flags)
+    scores = None
+    if score:
+        from pcm_phm.records.phme20 import summarise
+
+        names = {r["run"] for r in scored}
+        scores = {
+            "summary": summarise(scored, seed),
+            "runs": [{k: v for k, v in r.items() if k != "trace"} for r in scored],
+            "not_scored": [r.name for r in runs if r.name not in names],
+            "unit": "s",
+        }
+    return AssessResult(table, u, detection, not train_runs, failed, flags, scores)
+
+
+def _score(run: Any, res: Any, failure_pa: float, prior: Any, config: Any) -> dict[str, Any]:
+    """One run scored by :func:`pcm_phm.records.phme20.score_run` (the horizon as the Monitor's:
+    ``horizon_factor`` x the longest training life, else x the run's length)."""
+    import numpy as np
+
+    from pcm_phm.records.phme20 import score_run
+
+    life = float(np.max(prior.lives)) if prior is not None else float(run.time[-1] - run.time[0])
+    return score_run(run, res, failure_pa, config.horizon_factor * life, prior)
 
 
 def _in_seconds(runs: list[Any], s_per_unit: float) -> list[Any]:

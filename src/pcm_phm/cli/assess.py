@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pcm_phm.cli._util import add_command, add_overwrite, output_path, seed_arg
+from pcm_phm.cli._util import add_command, add_overwrite, output_path, seed_arg, write_json
 from pcm_phm.errors import InputError
 from pcm_phm.io import atomic_path
 
@@ -57,6 +57,10 @@ def run(args: argparse.Namespace) -> int:
     if Path(args.out).resolve() in inputs:  # --overwrite never destroys a recording
         raise InputError("--out", args.out, "a file other than the recordings read (FILE, --train)")
     out = output_path("--out", args.out, (".csv",), args.overwrite)
+    if args.score and args.score != "-":
+        if Path(args.score).resolve() in inputs | {out.resolve()}:
+            raise InputError("--score", args.score, "a file other than the recordings and --out")
+        output_path("--score", args.score, (".json",), args.overwrite)
     result = assess(
         args.files,
         args.failure_dp,
@@ -77,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         baseline_span=args.baseline_span,
         seed=args.seed,
         progress=len(args.files) > 1 and not args.quiet,
+        score=bool(args.score),
     )
     table = result.table
     with atomic_path(out) as tmp:
@@ -109,7 +114,27 @@ def run(args: argparse.Namespace) -> int:
             print(f"warning: {name}: the dP is below 0 beyond its noise in {neg} block(s): "
                   "upstream and downstream swapped, or a wrong zero? Such blocks do not mean a "
                   "clean filter", file=sys.stderr)  # fmt: skip
+    if result.scores is not None:
+        _print_scores(result.scores, args.score == "-")
+        write_json(args.score, result.scores)
     return 0
+
+
+def _print_scores(scores: dict[str, Any], to_stderr: bool) -> None:
+    """The method beside the baselines (stdout, or stderr when the JSON goes to stdout)."""
+    s = scores["summary"]
+    out = sys.stderr if to_stderr else sys.stdout
+    print(f"scored {s['n_runs']} run(s) with a known end of life ({s['n_detected']} detected "
+          f"before it); not scored: {', '.join(scores['not_scored']) or 'none'}", file=out)  # fmt: skip
+    rows = [("method", s.get("method"))] + list((s.get("baselines") or {}).items())
+    for name, m in rows:
+        if not m:
+            continue
+        ci = m.get("ra_lambda_ci") or [float("nan")] * 2
+        cov = m.get("coverage_90")
+        cov_text = "" if cov is None or cov != cov else f", coverage 90 {cov:.3f}"
+        print(f"  {name:18s} ra_lambda {m['ra_lambda']:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]"
+              f"{cov_text}", file=out)  # fmt: skip
 
 
 def register(subparsers: Any) -> None:
@@ -175,6 +200,11 @@ def register(subparsers: Any) -> None:
         help="healthy baseline: the run's initial span, or the training runs' early blocks",
     )  # fmt: skip
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed")
+    p.add_argument(
+        "--score", metavar="FILE|-",
+        help="score the runs whose dP reaches --failure-dp (their end of life) at the lambda "
+        "points, the method beside the baselines; JSON to FILE ('-' = stdout)",
+    )  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_overwrite(p)
     p.set_defaults(func=run, field_flags={"particles": "--particles"})
