@@ -1,4 +1,5 @@
-# Two entry points: `make study` (main job) and `make test` (lint, types, tests).
+# Two entry points: `make study` (main job) and `make test` (lint, types, tests); `make docs`
+# builds the documentation site into site/.
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -9,7 +10,7 @@ LOCK := requirements.lock
 UV_VERSION := 0.13.15
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml $(LOCK) | cksum | cut -d' ' -f1)
 
-.PHONY: setup test study lint bench clean browser lock
+.PHONY: setup test study lint bench clean browser lock docs
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -20,10 +21,11 @@ $(STAMP): $(BIN)/python pyproject.toml $(LOCK)
 	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
-# The lock of pyproject.toml's dependencies with the [test] extra, for Python 3.11 on Linux.
+# The lock of pyproject.toml's dependencies with the [test] and [docs] extras, for Python 3.11 on
+# Linux.
 lock: $(BIN)/python
 	$(BIN)/python -m pip install --quiet uv==$(UV_VERSION)
-	$(BIN)/uv pip compile pyproject.toml --extra test --python-version 3.11 \
+	$(BIN)/uv pip compile pyproject.toml --extra test --extra docs --python-version 3.11 \
 	  --python-platform x86_64-manylinux_2_28 --generate-hashes --quiet -o $(LOCK)
 
 setup: $(STAMP)
@@ -45,9 +47,14 @@ test: setup browser lint
 study: setup
 	$(BIN)/pcm-phm study --out study-output
 
+# The documentation site (mkdocs.yml) into site/ (open site/index.html); --strict: a warning (a
+# broken link, a docstring mkdocstrings cannot read) fails the build.
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
+
 bench: setup
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python bench/simulator_speed.py
 
 clean:
-	rm -rf $(VENV) study-output .pytest_cache
+	rm -rf $(VENV) study-output site .pytest_cache

@@ -151,7 +151,7 @@ def build_testing_database(
         Overrides: a TOML table (or file) with a ``[testing]`` section (``step_fh`` [fh],
         ``duration_s`` [s], ``windows``, ``healthy_max_fh`` [fh], ``debris_source``, ``usage``,
         ``monitoring_points``).
-    usage : {{"conditions", "missions"}}, optional
+    usage : {"conditions", "missions"}, optional
         ``"missions"``: every unit flies its missions and its filter clogs from the simulated
         motion of their phases; monitoring snapshots at the pre-flight ground run and in flight,
         with ``mission``, ``phase``, ``monitoring_point`` and ``wear_volume_m3`` columns

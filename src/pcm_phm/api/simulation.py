@@ -39,7 +39,7 @@ def simulate(
     Parameters
     ----------
     occlusion : float, default 0.0
-        HP-filter layer-1 occlusion φ in [0, 1] [-] (0 a new filter, 1 fully jammed).
+        HP-filter layer-1 occlusion φ [-], in [0, 1] (0 a new filter, 1 fully jammed).
     condition : str, default "cruise"
         Operating condition: ``ground``, ``takeoff_climb``, ``hover``, ``cruise``,
         ``manoeuvre`` or ``descent_landing`` (``scenarios/conditions.toml``).

@@ -33,8 +33,15 @@ class Baseline:
 
     Attributes
     ----------
-    feature: feature name.
-    values: sorted finite healthy values (feature unit).
+    feature : str
+        Feature name.
+    values : ndarray
+        Sorted finite healthy values (feature unit).
+    condition_spread : float
+        Standard deviation of the per-condition medians (feature unit; NaN when unknown).
+    record_spread : float
+        Mean within-simulation standard deviation of the windows (feature unit; NaN when
+        unknown).
     """
 
     feature: str

@@ -81,15 +81,22 @@ class DetectionResult:
 
     Attributes
     ----------
-    feature: feature name.
-    detector: detector name.
-    options: the detector options used (defaults filled in).
-    baseline: the healthy baseline.
-    per_history: one row per history: ``history_id``, ``healthy``, ``detection_time_fh`` [fh]
+    feature : str
+        Feature name.
+    detector : str
+        Detector name.
+    options : mapping
+        The detector options used (defaults filled in).
+    baseline : Baseline
+        The healthy baseline.
+    per_history : DataFrame
+        One row per history: ``history_id``, ``healthy``, ``detection_time_fh`` [fh]
         (NaN if no alarm), ``degradation_at_detection`` [-], ``alarmed``, ``n_records``,
         ``eol_fh`` [fh].
-    traces: per ``history_id`` a DataFrame with ``time_fh``, ``value`` (the feature),
-        ``value_aligned`` (after :func:`recentre`, what the detector compares), ``confidence`` [0-1], ``fault``, ``alarm``, ``degradation``.
+    traces : mapping of int to DataFrame
+        Per ``history_id`` a DataFrame with ``time_fh``, ``value`` (the feature),
+        ``value_aligned`` (after :func:`recentre`, what the detector compares), ``confidence``
+        [0-1], ``fault``, ``alarm``, ``degradation``.
     """
 
     feature: str

@@ -77,15 +77,26 @@ class FeatureSpec:
 
     Attributes
     ----------
-    name: registry name (the column name of the computed feature).
-    description: one line with the formula.
-    unit: unit of the feature values.
-    columns: record columns it needs.
-    fit: ``(healthy_records, mu_th [Pa s], options) -> params`` learnt on healthy FS records.
-    evaluate: ``(records, mu_th [Pa s], params) -> values`` per record.
-    direction: +1 if the feature rises with occlusion, -1 if it falls.
-    uses_truth: True if it needs simulation truth to be evaluated (not on recorded data).
-    fit_columns: extra columns needed only to fit it (e.g. a truth column for a calibration).
+    name : str
+        Registry name (the column name of the computed feature).
+    description : str
+        One line with the formula.
+    unit : str
+        Unit of the feature values.
+    columns : tuple of str
+        Record columns it needs.
+    fit : callable
+        ``(healthy_records, mu_th [Pa s], options) -> params`` learnt on healthy FS records.
+    evaluate : callable
+        ``(records, mu_th [Pa s], params) -> values`` per record.
+    direction : int
+        +1 if the feature rises with occlusion, -1 if it falls.
+    uses_truth : bool
+        True if it needs simulation truth to be evaluated (not on recorded data).
+    tags : tuple of str
+        Free labels (none of the registered features uses them).
+    fit_columns : tuple of str
+        Extra columns needed only to fit it (e.g. a truth column for a calibration).
     """
 
     name: str

@@ -48,13 +48,17 @@ class FeatureModel:
 
     Attributes
     ----------
-    fluid: fluid of the theoretical viscosity law (e.g. ``"MIL-PRF-5606"``).
-    params: per feature name, its fitted parameters (``K`` [m^3] for the ``K - mu_th Q/dP``
+    fluid : str
+        Fluid of the theoretical viscosity law (e.g. ``"MIL-PRF-5606"``).
+    params : mapping of str to mapping of str to float
+        Per feature name, its fitted parameters (``K`` [m^3] for the ``K - mu_th Q/dP``
         features; ``leak_c0_m3s`` [m^3/s] and ``leak_c1_m3`` [m^3] of the leakage model of
         ``F_AS_leak``; ``alpha`` [-], ``beta`` [-], ``mu_ref_pa_s`` [Pa s], ``q_ref_m3s`` [m^3/s]
         for ``dp_corrected``; empty for parameter-free features).
-    k_quantile: quantile of the healthy negative term used for ``K`` [-].
-    n_healthy: number of healthy records the model was fitted on.
+    k_quantile : float
+        Quantile of the healthy negative term used for ``K`` [-].
+    n_healthy : int
+        Number of healthy records the model was fitted on.
     """
 
     fluid: str

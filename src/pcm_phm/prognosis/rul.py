@@ -120,7 +120,7 @@ class RULDistribution:
         return float(out) if np.ndim(out) == 0 else out
 
     def prob_in(self, lo: float, hi: float) -> float:
-        """Probability mass of the RUL in [lo, hi] [-]."""
+        """Probability mass [-] of the RUL in [lo, hi]."""
         s = self.samples
         return float(self.weights[(s >= lo) & (s <= hi)].sum())
 

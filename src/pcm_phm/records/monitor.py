@@ -106,15 +106,17 @@ class AssessConfig:
     baseline_span : float, optional
         Length of the in-run baseline from the first sample. Default: 15 % of the shortest
         training life, else 30 blocks.
-    window, persistence, quantile, fraction : the 90/90 rule (running window [blocks],
-        consecutive blocks, baseline quantile, share above it), the seed's values with a
-        persistence of 3 blocks against single outliers.
+    window, persistence, quantile, fraction : int, int, float, float
+        The 90/90 rule (running window [blocks], consecutive blocks, baseline quantile, share
+        above it), the seed's values with a persistence of 3 blocks against single outliers.
     detector : str
         Registry name of the detector (:data:`pcm_phm.detection.detectors.DETECTORS`).
-    n_particles, resampler, seed : particle-filter settings.
+    n_particles, resampler, seed : int, str, int
+        Particle-filter settings.
     horizon_factor : float
         Longest look-ahead as a multiple of the longest training life (or of the elapsed time).
-    min_flow_fraction, reference_flow : pump-off sample rejection (see the module docstring).
+    min_flow_fraction, reference_flow : float, float or None
+        Pump-off sample rejection (see the module docstring).
     oil_temperature_window_c : (float, float), optional
         Samples whose ``temperature_c`` lies outside this window [degC] are locked out (not
         blocked, not filtered, no alarm), like a clogging indicator's thermal lockout: a cold,
