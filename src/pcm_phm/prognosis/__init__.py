@@ -19,15 +19,11 @@ to measurements live in :mod:`pcm_phm.pcm`):
 
 from __future__ import annotations
 
+from pcm_phm.prognosis.covariates import CovariateAdjustment, RecordConditions
 from pcm_phm.prognosis.filter import ParticleFilter, StateEstimate
 from pcm_phm.prognosis.hazard import HazardZone
 from pcm_phm.prognosis.interface import DegradationModel, Inputs, StepResult
-from pcm_phm.prognosis.measurement import (
-    CovariateAdjustment,
-    MeasurementModel,
-    RecordConditions,
-    isotonic,
-)
+from pcm_phm.prognosis.measurement import MeasurementModel
 from pcm_phm.prognosis.models import (
     ExponentialHIModel,
     HIDegradationModel,
@@ -39,6 +35,7 @@ from pcm_phm.prognosis.prediction import predict_time_of_event
 from pcm_phm.prognosis.resampling import RESAMPLERS, get_resampler
 from pcm_phm.prognosis.rng import KernelRandom
 from pcm_phm.prognosis.rul import RULDistribution, weighted_quantile
+from pcm_phm.prognosis.table_fit import isotonic
 from pcm_phm.prognosis.tuning import InnovationNoiseTuner
 
 __all__ = [

@@ -35,8 +35,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
-from pcm_phm.prognosis.measurement import isotonic
 from pcm_phm.prognosis.rul import RULDistribution
+from pcm_phm.prognosis.table_fit import isotonic
 
 FloatArray = NDArray[np.float64]
 

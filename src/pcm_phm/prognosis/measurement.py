@@ -40,253 +40,39 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
 from pcm_phm.io import write_text_atomic
+from pcm_phm.prognosis.covariates import (
+    COVARIATE_TRANSFORMS,
+    CovariateAdjustment,
+    RecordConditions,
+    _column,
+)
+from pcm_phm.prognosis.table_fit import (
+    FloatArray,
+    _fit_limit,
+    _interp_extrap,
+    _intraclass_correlation,
+    isotonic,
+)
 
-FloatArray = NDArray[np.float64]
-
-
-def isotonic(y: FloatArray, w: FloatArray | None = None, increasing: bool = True) -> FloatArray:
-    """Weighted least-squares monotone fit (pool-adjacent-violators).
-
-    >>> isotonic(np.array([1.0, 3.0, 2.0, 4.0])).tolist()
-    [1.0, 2.5, 2.5, 4.0]
-    """
-    y = np.asarray(y, dtype=float)
-    w = np.ones_like(y) if w is None else np.asarray(w, dtype=float)
-    if not increasing:
-        return -isotonic(-y, w, True)
-    vals: list[float] = []
-    wts: list[float] = []
-    cnt: list[int] = []
-    for yi, wi in zip(y, w, strict=True):
-        vals.append(float(yi))
-        wts.append(float(wi))
-        cnt.append(1)
-        while len(vals) > 1 and vals[-2] > vals[-1]:
-            wsum = wts[-2] + wts[-1]
-            v = (vals[-2] * wts[-2] + vals[-1] * wts[-1]) / wsum
-            c = cnt[-2] + cnt[-1]
-            vals[-2:] = [v]
-            wts[-2:] = [wsum]
-            cnt[-2:] = [c]
-    return np.repeat(np.array(vals), cnt)
-
-
-def _interp_extrap(x: FloatArray, xp: FloatArray, fp: FloatArray) -> FloatArray:
-    """Linear interpolation with linear extrapolation beyond both ends of ``xp``."""
-    x = np.asarray(x, dtype=float)
-    y = np.interp(x, xp, fp)
-    if xp.size >= 2:
-        lo_slope = (fp[1] - fp[0]) / (xp[1] - xp[0])
-        hi_slope = (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
-        y = np.where(x < xp[0], fp[0] + lo_slope * (x - xp[0]), y)
-        y = np.where(x > xp[-1], fp[-1] + hi_slope * (x - xp[-1]), y)
-    return y
-
-
-COVARIATE_TRANSFORMS = ("linear", "log", "log_sq")
-
-
-def _column(data: Any, name: str) -> FloatArray:
-    try:
-        col = data[name]
-    except (KeyError, IndexError, TypeError, ValueError):
-        raise InputError(
-            "covariates", f"no column '{name}'", "a table with the covariate columns"
-        ) from None
-    return np.asarray(col, dtype=float)
-
-
-@dataclass(frozen=True)
-class CovariateAdjustment:
-    """Linear correction of the (transformed) feature for observed covariates (module docstring).
-
-    Attributes
-    ----------
-    terms : tuple of (transform, column)
-        ``transform`` in ``linear`` (c), ``log`` (ln c), ``log_sq`` ((ln c)²); ``column`` a record
-        column in SI units (e.g. ``q_actuators_lvdt_m3s`` [m^3/s], ``t_oil_c`` [degC]).
-    coefficients : ndarray (p,)
-        β_j [unit of y per unit of g_j].
-    centres : ndarray (p,)
-        Reference values ḡ_j of the terms (their mean over the fitted records).
-    log_space : bool
-        Whether y = ln|L − z| (a bounded feature) or y = z.
-    """
-
-    terms: tuple[tuple[str, str], ...]
-    coefficients: FloatArray
-    centres: FloatArray
-    log_space: bool = True
-
-    def __post_init__(self) -> None:
-        terms = tuple((str(t), str(c)) for t, c in self.terms)
-        bad = [t for t, _ in terms if t not in COVARIATE_TRANSFORMS]
-        if bad or not terms:
-            raise InputError(
-                "covariate_terms", bad or terms, f"transforms in {COVARIATE_TRANSFORMS}"
-            )
-        beta = np.asarray(self.coefficients, dtype=float)
-        centres = np.asarray(self.centres, dtype=float)
-        if beta.shape != (len(terms),) or centres.shape != (len(terms),):
-            raise InputError("coefficients", beta.shape, f"{len(terms)} coefficients and centres")
-        if not (np.isfinite(beta).all() and np.isfinite(centres).all()):
-            raise InputError("coefficients", beta.tolist(), "finite coefficients and centres")
-        object.__setattr__(self, "terms", terms)
-        object.__setattr__(self, "coefficients", beta)
-        object.__setattr__(self, "centres", centres)
-
-    @property
-    def columns(self) -> tuple[str, ...]:
-        """Record columns read by the adjustment (each once)."""
-        return tuple(dict.fromkeys(c for _, c in self.terms))
-
-    @staticmethod
-    def design(data: Any, terms: Sequence[tuple[str, str]]) -> FloatArray:
-        """Term matrix g_j(c) of the records in ``data`` (mapping or DataFrame), shape (N, p).
-
-        Non-positive values under a logarithm give NaN (the record is then left unadjusted)."""
-        cols = []
-        for transform, name in terms:
-            c = _column(data, name)
-            if transform == "linear":
-                cols.append(c)
-                continue
-            with np.errstate(divide="ignore", invalid="ignore"):
-                lc = np.where(c > 0, np.log(np.where(c > 0, c, 1.0)), np.nan)
-            cols.append(lc if transform == "log" else lc * lc)
-        return np.column_stack(cols) if cols else np.empty((0, 0))
-
-    def shift(self, data: Any) -> FloatArray:
-        """Σ β_j (g_j(c) − ḡ_j) of each record [unit of y]; 0 where a term is not finite.
-
-        For :class:`RecordConditions` made with this adjustment, the shifts they carry (computed
-        beforehand, the same numbers) are returned as they are (read-only)."""
-        if isinstance(data, RecordConditions) and data.adjustment is self:
-            return data.shift
-        x = self.design(data, self.terms) - self.centres
-        out = x @ self.coefficients
-        return np.where(np.isfinite(out), out, 0.0)
-
-    def shifts(self, data: Any, cuts: Any) -> list[FloatArray]:
-        """:meth:`shift` of each part of the records of ``data`` cut before the indices ``cuts``
-        (as ``np.split``) [unit of y]: the terms of all records in one call (elementwise), the
-        sum over the terms part by part, so each part gets the numbers one :meth:`shift` call on
-        its own records gives, bit for bit (a matrix-vector product may sum one record's terms
-        in another order than several records')."""
-        x = self.design(data, self.terms) - self.centres
-        out: list[FloatArray] = []
-        for part in np.split(x, cuts):
-            s = part.copy() @ self.coefficients  # a fresh (m, p) array, as in shift()
-            out.append(np.where(np.isfinite(s), s, 0.0))
-        return out
-
-    @classmethod
-    def fit(
-        cls,
-        y: Any,
-        level_index: Any,
-        data: Any,
-        terms: Sequence[tuple[str, str]],
-        log_space: bool = True,
-    ) -> CovariateAdjustment:
-        """Least squares of y on the terms with level fixed effects (within-level deviations)."""
-        y = np.asarray(y, dtype=float)
-        lev = np.asarray(level_index)
-        x = cls.design(data, terms)
-        ok = np.isfinite(y) & np.isfinite(x).all(axis=1)
-        if ok.sum() <= x.shape[1] + 2:
-            raise InputError("covariates", int(ok.sum()), "enough records with finite covariates")
-        y, x, lev = y[ok], x[ok], lev[ok]
-        _, inv, counts = np.unique(lev, return_inverse=True, return_counts=True)
-        ybar = np.bincount(inv, weights=y) / counts
-        xbar = np.stack([np.bincount(inv, weights=x[:, j]) / counts for j in range(x.shape[1])], 1)
-        dy, dx = y - ybar[inv], x - xbar[inv]
-        scale = dx.std(axis=0)
-        scale = np.where(scale > 0, scale, 1.0)
-        beta = np.linalg.lstsq(dx / scale, dy, rcond=None)[0] / scale
-        return cls(tuple(terms), beta, x.mean(axis=0), log_space)
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dictionary."""
-        return {
-            "terms": [list(t) for t in self.terms],
-            "coefficients": self.coefficients.tolist(),
-            "centres": self.centres.tolist(),
-            "log_space": bool(self.log_space),
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> CovariateAdjustment:
-        """Inverse of :meth:`to_dict`."""
-        try:
-            return cls(
-                tuple((str(t), str(c)) for t, c in data["terms"]),
-                np.asarray(data["coefficients"], float),
-                np.asarray(data["centres"], float),
-                bool(data.get("log_space", True)),
-            )
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(
-                "measurement_model.covariates", f"bad entry ({exc})", "terms/coefficients/centres"
-            ) from None
-
-
-class RecordConditions(Mapping[str, FloatArray]):
-    """The covariate columns of the records of one time, with their condition shifts.
-
-    A read-only mapping column → values (m,) [SI unit of the column], used as a model's inputs u
-    like a plain ``dict``; it also carries ``shift`` (m,), Σ β_j (g_j(c) − ḡ_j) of each record by
-    ``adjustment`` [unit of y], which :meth:`CovariateAdjustment.shift` returns instead of
-    recomputing it (the filter asks for it several times a step). :meth:`split` computes the
-    shifts of every record of a history in one call: a record's shift depends on its own
-    covariates only, so the shifts of a time read no record of a later time (causal).
-    """
-
-    __slots__ = ("_columns", "adjustment", "shift")
-
-    def __init__(
-        self, columns: Mapping[str, FloatArray], adjustment: CovariateAdjustment, shift: FloatArray
-    ) -> None:
-        self._columns = dict(columns)
-        self.adjustment = adjustment
-        self.shift = shift
-
-    def __getitem__(self, name: str) -> FloatArray:
-        return self._columns[name]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._columns)
-
-    def __len__(self) -> int:
-        return len(self._columns)
-
-    @classmethod
-    def split(
-        cls, columns: Mapping[str, FloatArray], adjustment: CovariateAdjustment, cuts: Any
-    ) -> list[RecordConditions]:
-        """The records of ``columns`` (each (N,), records in time order) cut before the indices
-        ``cuts`` (as ``np.split``), each part with its records' shifts by ``adjustment``
-        (:meth:`CovariateAdjustment.shifts`: the terms of all N records in one call, the same
-        numbers as one :meth:`CovariateAdjustment.shift` call per part)."""
-        cols = {c: np.asarray(v, dtype=float) for c, v in columns.items()}
-        shifts = adjustment.shifts(cols, cuts)
-        parts = {c: np.split(v, cuts) for c, v in cols.items()}
-        out = []
-        for i, s in enumerate(shifts):
-            s.flags.writeable = False  # shared by every caller of shift(): never changed
-            out.append(cls({c: parts[c][i] for c in cols}, adjustment, s))
-        return out
+__all__ = [
+    "COVARIATE_TRANSFORMS",
+    "MIN_ADJUSTED_SPAN",
+    "CovariateAdjustment",
+    "FloatArray",
+    "MeasurementModel",
+    "RecordConditions",
+    "isotonic",
+]
 
 
 MIN_ADJUSTED_SPAN = 0.5
@@ -620,45 +406,3 @@ class MeasurementModel:
                 "measurement_model", str(path), f"a readable JSON file ({exc})"
             ) from None
         return cls.from_dict(data)
-
-
-def _fit_limit(mean: FloatArray, std: FloatArray, counts: Any, min_r2: float = 0.8) -> float | None:
-    """Bound L of a multiplicative spread σ = c·|L − μ| (weighted least squares σ = α + β μ).
-
-    Returns ``None`` when the spread does not shrink towards a bound (c ≤ 0 or R² < ``min_r2``).
-    """
-    w = np.sqrt(np.asarray(counts, dtype=float))
-    beta, alpha = np.polyfit(mean, std, 1, w=w)
-    c = -beta if mean[-1] >= mean[0] else beta
-    if not c > 0:
-        return None
-    pred = alpha + beta * mean
-    r2 = 1.0 - np.sum(w**2 * (std - pred) ** 2) / max(
-        np.sum(w**2 * (std - std.mean()) ** 2), 1e-300
-    )
-    if r2 < min_r2:
-        return None
-    lim = -alpha / beta
-    lo, hi = (mean.max(), np.inf) if mean[-1] >= mean[0] else (-np.inf, mean.min())
-    return float(np.clip(lim, lo, hi))
-
-
-def _intraclass_correlation(level_index: Any, groups: Any, z: FloatArray) -> float:
-    """One-way ANOVA intra-class correlation of ``z`` within ``groups``, averaged over levels."""
-    rhos: list[float] = []
-    for lev in np.unique(level_index):
-        sel = level_index == lev
-        zg, gg = z[sel], np.asarray(groups)[sel]
-        _, ginv, gcount = np.unique(gg, return_inverse=True, return_counts=True)
-        k = gcount.size
-        if k < 2 or zg.size <= k:
-            continue
-        gmean = np.bincount(ginv, weights=zg) / gcount
-        grand = zg.mean()
-        msb = np.sum(gcount * (gmean - grand) ** 2) / (k - 1)
-        msw = np.sum((zg - gmean[ginv]) ** 2) / (zg.size - k)
-        n0 = (zg.size - np.sum(gcount**2) / zg.size) / (k - 1)
-        denom = msb + (n0 - 1) * msw
-        if denom > 0:
-            rhos.append(float(np.clip((msb - msw) / denom, 0.0, 1.0)))
-    return float(np.mean(rhos)) if rhos else 1.0
