@@ -56,7 +56,7 @@ alarm and no RUL instead of a wrong one (:class:`pcm_phm.pipeline.Pipeline` ``va
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -64,33 +64,52 @@ import numpy as np
 import pandas as pd
 
 from pcm_phm.errors import InputError
-from pcm_phm.physics.fluid import theoretical_viscosity_pa_s
-
-SIGNATURES = (
-    "d_filter",
-    "d_flow",
-    "d_supply",
-    "d_filter_slope",
-    "d_flow_viscosity",
-    "d_filter_jump",
-    "d_filter_trend",
+from pcm_phm.pcm.components import (
+    CONFUSERS,
+    FEATURE_SENSORS,
+    ISOLATION_GROUPS,
+    _mode,
+    component_of,
+    group_of,
 )
-REFERENCE_FH = 250.0
-"""A history's own reference: its first 250 fh, 10 snapshots at the databases' 25 fh step (the
-fault database's onset is at 250 fh, after it; in service, the first 250 fh after a filter
-change or a repair)."""
-WINDOW_FH = 125.0
-"""Trailing window of a signature: 5 snapshots of 2 records at the databases' 25 fh step (a
-design estimate, not tuned: enough records for a slope, short against a fault's onset)."""
+from pcm_phm.pcm.plausibility import SENSOR_COLUMNS, STUCK_RECORDS, implausible_records
+from pcm_phm.pcm.residuals import (
+    REFERENCE_FH,
+    SIGNATURES,
+    WINDOW_FH,
+    ResidualModel,
+    signatures,
+)
+
+__all__ = [
+    "CONFUSERS",
+    "DETECTION_Z",
+    "FEATURE_SENSORS",
+    "ISOLATION_GROUPS",
+    "ISOLATION_SNAPSHOTS",
+    "PERSISTENCE",
+    "REFERENCE_FH",
+    "RIDGE",
+    "SENSOR_COLUMNS",
+    "SHRINKAGE",
+    "SIGNATURES",
+    "STUCK_RECORDS",
+    "WINDOW_FH",
+    "Diagnoser",
+    "ResidualModel",
+    "component_of",
+    "first_detection",
+    "group_of",
+    "implausible_records",
+    "signatures",
+]
+
 DETECTION_Z = 6.0
 """Detection threshold on the largest scaled signature. On the default training fault fleet
 (seed 1, 4 fault-free histories, 64 snapshots) the largest value held at two snapshots in a row
 is 3.6; 6 leaves a margin of 1.65."""
 PERSISTENCE = 2
 """Consecutive snapshots above :data:`DETECTION_Z` that confirm a detection."""
-STUCK_RECORDS = 4
-"""A sensor reading repeated exactly over this many records is stuck (2 snapshots: the window
-mean of a live sensor with its noise never repeats to the last digit)."""
 ISOLATION_SNAPSHOTS = 6
 """Snapshots from the detection on whose signatures are classified together; the isolation is
 available at the last of them, one window after the detection. Chosen by cross-fitting
@@ -109,255 +128,6 @@ RIDGE = 1.0e-4
 viscosity slope, while exploring on fleets of seeds 0 and 101; seed 0
 is the default held-out seed, so the reported isolation figure comes from a fleet never looked at
 before (README, ``--seed 31``)."""
-
-SENSOR_COLUMNS = {
-    "dp_hp_filter": ("dp_hp_filter_pa",),
-    "dp_orifice": ("dp_orifice_pa", "q_orifice_m3s"),
-    "oil_temperature": ("t_oil_c",),
-    "supply_pressure": ("p_supply_pa",),
-    "lvdt": ("q_actuators_lvdt_m3s",),
-}
-"""Sensor -> the record columns it feeds (the LVDTs reach the records through their flow)."""
-FEATURE_SENSORS = {
-    "F_co": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
-    "F_AS": ("dp_hp_filter", "lvdt", "oil_temperature"),
-    "F_AS_leak": ("dp_hp_filter", "lvdt", "oil_temperature", "supply_pressure"),
-    "dp_raw": ("dp_hp_filter",),
-    "dp_over_q": ("dp_hp_filter", "dp_orifice"),
-    "resistance_co": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
-    "dp_corrected": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
-}
-"""Feature -> the sensors it reads (:mod:`pcm_phm.features.definitions`)."""
-CONFUSERS = {
-    f: frozenset(
-        {f"sensor:{s}" for s in sensors}
-        | ({"actuator", "relief_valve", "pump"} if "lvdt" in sensors else set())
-    )
-    for f, sensors in FEATURE_SENSORS.items()
-}
-"""Feature -> the components whose faults move it without clogging: its sensors and, for the
-LVDT-flow features, the leaks that add unmeasured flow and the pump (the fault study's false-alarm
-matrix: F_AS alarms under servovalve and relief-seat leaks and a compensator drift)."""
-ISOLATION_GROUPS = {"actuator": "internal_leak", "relief_valve": "internal_leak"}
-"""Component -> its structural ambiguity group (the rest are their own group). A servovalve's
-internal leak and a relief-valve seat leak are both a supply -> return conductance downstream of
-the orifice: the servovalve's is laminar by its law, and the seat's small leakage area gives a
-flow number far below the valve's critical one, where the orifice law ``Cd A sqrt(2 dp/rho)``
-with ``Cd ∝ lambda`` is laminar too (``Q ∝ A D_h dp / mu``). No measured pressure or flow
-tells them apart; only the seat's departure from the laminar limit at its largest leaks does
-(the training classes' mean directions differ by 0.03 in their viscosity share)."""
-
-
-def group_of(component: str) -> str:
-    """The ambiguity group of an isolated ``component`` (:data:`ISOLATION_GROUPS`)."""
-    return ISOLATION_GROUPS.get(component, component)
-
-
-_RANGE_SPEC = {  # record column -> params.toml sensor whose calibrated range bounds it
-    "dp_hp_filter_pa": "dp_hp_filter",
-    "dp_orifice_pa": "dp_orifice",
-    "p_supply_pa": "supply_pressure",
-    "t_oil_c": "oil_temperature",
-}
-_NEEDED = ("dp_hp_filter_pa", "q_orifice_m3s", "q_actuators_lvdt_m3s", "p_supply_pa", "t_oil_c")
-
-
-def component_of(fault: str, clogging: bool = False) -> str:
-    """The component a maintainer replaces for ``fault`` (``KIND[:WHERE]:SEVERITY`` or
-    ``"none"``): ``"filter"`` for a clogging history without another fault, ``"healthy"`` for
-    neither, ``"sensor:<place>"`` (all LVDTs are ``"sensor:lvdt"``), else the kind's component
-    (:data:`pcm_phm.physics.faults.FAULT_KINDS`)."""
-    from pcm_phm.physics.faults import FAULT_KINDS
-
-    if fault == "none":
-        return "filter" if clogging else "healthy"
-    kind, _, rest = fault.partition(":")
-    if kind not in FAULT_KINDS:
-        raise InputError(
-            "fault", fault, f"'none' or KIND[:WHERE]:SEVERITY of {sorted(FAULT_KINDS)}"
-        )
-    if kind.startswith("sensor_"):
-        place = rest.partition(":")[0]
-        return "sensor:lvdt" if place.startswith("lvdt_") else f"sensor:{place}"
-    comp = FAULT_KINDS[kind].component
-    return "pump" if comp == "pump" else comp
-
-
-def _mode(fault: str, clogging: bool) -> str:
-    """``component/kind``: the classifier's class (one Gaussian per fault kind of a component:
-    a ΔP sensor's bias, gain and drift have different signatures)."""
-    kind = "clogging" if fault == "none" else fault.partition(":")[0]
-    return f"{component_of(fault, clogging)}/{kind}"
-
-
-def _features_of(df: pd.DataFrame, conditions: Sequence[str]) -> dict[str, np.ndarray]:
-    missing = [c for c in (*_NEEDED, "condition") if c not in df.columns]
-    if missing:
-        raise InputError("records", missing, f"records with the columns {[*_NEEDED, 'condition']}")
-    cond = df["condition"].astype(str).to_numpy()
-    unknown = sorted(set(cond) - set(conditions))
-    if unknown:
-        raise InputError(
-            "condition", unknown[0], f"a flight condition of the residual model, {list(conditions)}"
-        )
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mu = theoretical_viscosity_pa_s(df["t_oil_c"].to_numpy(float))
-        dp = df["dp_hp_filter_pa"].to_numpy(float)
-        q = df["q_orifice_m3s"].to_numpy(float)
-        dp, q = np.where(dp > 0, dp, np.nan), np.where(q > 0, q, np.nan)
-        onehot = np.stack([cond == c for c in conditions], axis=1).astype(float)
-        return {
-            "onehot": onehot,
-            "log_dp": np.log(dp),
-            "log_mu": np.log(mu),
-            "log_q": np.log(q),
-            "log_muq": np.log(mu * q),
-            "q": q,
-            "q_lvdt": df["q_actuators_lvdt_m3s"].to_numpy(float),
-            "ps_over_mu": df["p_supply_pa"].to_numpy(float) / mu,
-            "p_s": df["p_supply_pa"].to_numpy(float),
-            "t": df["t_oil_c"].to_numpy(float),
-        }
-
-
-# Column scales of the least-squares designs (their columns differ by 20 orders of magnitude).
-_Q_SCALE, _PS_MU_SCALE, _T_SCALE = 1.0e-4, 1.0e9, 100.0
-
-
-def _designs(f: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    oh = f["onehot"]
-    x_filter = np.c_[oh, f["log_mu"], f["log_q"]]
-    x_flow = np.c_[oh, f["q_lvdt"] / _Q_SCALE, f["ps_over_mu"] / _PS_MU_SCALE]
-    x_supply = np.c_[oh, f["q"] / _Q_SCALE, f["t"] / _T_SCALE]
-    return x_filter, x_flow, x_supply
-
-
-def _lstsq(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    ok = np.isfinite(y) & np.all(np.isfinite(x), axis=1)
-    coef, *_ = np.linalg.lstsq(x[ok], y[ok], rcond=None)
-    return np.asarray(coef)
-
-
-@dataclass(frozen=True)
-class ResidualModel:
-    """The healthy PCM's three residual models (module docstring), per flight condition.
-
-    Attributes
-    ----------
-    conditions : tuple of str
-        Flight conditions (one intercept each).
-    coef_filter, coef_flow, coef_supply : ndarray
-        Least-squares coefficients (intercepts, then the two slopes) of ``log dP_f``,
-        ``Q_co / 1e-4 m^3/s`` and ``p_s`` [Pa].
-    """
-
-    conditions: tuple[str, ...]
-    coef_filter: np.ndarray
-    coef_flow: np.ndarray
-    coef_supply: np.ndarray
-
-    @classmethod
-    def fit(cls, fs_records: pd.DataFrame) -> ResidualModel:
-        """Fit on the feature-selection database's new filters (``occlusion == 0``)."""
-        if "occlusion" not in fs_records.columns:
-            raise InputError("fs_records", "no 'occlusion' column", "feature-selection records")
-        healthy = fs_records[fs_records["occlusion"].to_numpy(float) == 0.0]
-        if len(healthy) < 20:
-            raise InputError("fs_records", len(healthy), "at least 20 records of new filters")
-        conditions = tuple(sorted(healthy["condition"].astype(str).unique()))
-        f = _features_of(healthy, conditions)
-        xf, xq, xp = _designs(f)
-        return cls(
-            conditions,
-            _lstsq(xf, f["log_dp"]),
-            _lstsq(xq, f["q"] / _Q_SCALE),
-            _lstsq(xp, f["p_s"]),
-        )
-
-    def residuals(self, records: pd.DataFrame) -> pd.DataFrame:
-        """Per record: ``r_filter`` [-], ``r_flow`` [m^3/s], ``r_supply`` [Pa] and the two
-        regressors ``log_muq`` (log of mu_th Q_co in Pa m^3) and ``ps_over_mu`` [1/s]."""
-        f = _features_of(records, self.conditions)
-        xf, xq, xp = _designs(f)
-        return pd.DataFrame(
-            {
-                "r_filter": f["log_dp"] - xf @ self.coef_filter,
-                "r_flow": (f["q"] / _Q_SCALE - xq @ self.coef_flow) * _Q_SCALE,
-                "r_supply": f["p_s"] - xp @ self.coef_supply,
-                "log_muq": f["log_muq"],
-                "ps_over_mu": f["ps_over_mu"],
-            },
-            index=records.index,
-        )
-
-
-def _slope(x: np.ndarray, y: np.ndarray) -> float:
-    ok = np.isfinite(x) & np.isfinite(y)
-    if ok.sum() < 3:
-        return math.nan
-    xo, yo = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
-    var = float(xo @ xo)
-    return float(xo @ yo) / var if var > 0 else math.nan
-
-
-def _mean(x: pd.Series) -> float:
-    v = x.to_numpy(float)
-    v = v[np.isfinite(v)]
-    return float(v.mean()) if len(v) else math.nan
-
-
-def _stats(res: pd.DataFrame, sel: np.ndarray) -> np.ndarray:
-    r = res[sel]
-    with np.errstate(invalid="ignore"):
-        return np.array([
-            _mean(r["r_filter"]),
-            _mean(r["r_flow"]),
-            _mean(r["r_supply"]),
-            _slope(r["log_muq"].to_numpy(), r["r_filter"].to_numpy()),
-            _slope(r["ps_over_mu"].to_numpy() / _PS_MU_SCALE, r["r_flow"].to_numpy() / _Q_SCALE),
-        ])  # fmt: skip
-
-
-def signatures(
-    records: pd.DataFrame,
-    model: ResidualModel,
-    reference_fh: float = REFERENCE_FH,
-    window_fh: float = WINDOW_FH,
-) -> pd.DataFrame:
-    """The six signatures (:data:`SIGNATURES`) of every history of ``records`` at each of its
-    snapshot times ``t`` from ``reference_fh + window_fh`` after its start: changes over the
-    records of ``(t - window_fh, t]`` against the history's first ``reference_fh`` (module
-    docstring). Columns ``history_id``, ``time_fh`` and the signatures (NaN where a window holds
-    too few valid records); causal: the row at ``t`` reads no record after ``t``."""
-    if "history_id" not in records.columns or "time_fh" not in records.columns:
-        raise InputError("records", "no history_id/time_fh", "testing-database records")
-    if not (reference_fh > 0 and window_fh > 0):
-        raise InputError("reference_fh/window_fh", (reference_fh, window_fh), "both > 0")
-    res = model.residuals(records)
-    res["history_id"] = records["history_id"].to_numpy()
-    res["time_fh"] = records["time_fh"].to_numpy(float)
-    rows: list[dict[str, Any]] = []
-    for hid, g in res.groupby("history_id", sort=True):
-        g = g.sort_values("time_fh", kind="stable")
-        t = g["time_fh"].to_numpy()
-        t0 = t[0]
-        in_ref = t < t0 + reference_fh
-        ref = _stats(g, in_ref)
-        for tk in np.unique(t[t >= t0 + reference_fh + window_fh]):
-            in_tail = (t > tk - window_fh) & (t <= tk)
-            tail = _stats(g, in_tail)
-            prev = _stats(g, (t > tk - 2 * window_fh) & (t <= tk - window_fh))
-            since = _stats(g, ~in_ref & (t <= tk))  # every record since the reference
-            d = tail - ref
-            d[4] = since[4] - ref[4]
-            rows.append({
-                "history_id": hid, "time_fh": float(tk),
-                **dict(zip(SIGNATURES[:5], d.tolist(), strict=True)),
-                "d_filter_jump": float(tail[0] - prev[0]),
-                "d_filter_trend": window_fh * _slope(t[in_tail], g["r_filter"].to_numpy()[in_tail]),
-            })  # fmt: skip
-    cols = ["history_id", "time_fh", *SIGNATURES]
-    return pd.DataFrame(rows, columns=cols)
 
 
 def _direction(z: np.ndarray) -> np.ndarray:
@@ -634,43 +404,3 @@ class Diagnoser:
             "window_fh": self.window_fh,
             "isolation_snapshots": self.isolation_snapshots,
         }
-
-
-def implausible_records(records: pd.DataFrame) -> dict[str, np.ndarray]:
-    """Sensor -> mask of the records where its reading is missing (NaN), outside the sensor's
-    calibrated range (``params.toml`` [sensors]) or stuck (the same value over
-    :data:`STUCK_RECORDS` consecutive records of a history)."""
-    from pcm_phm.physics.faults import sensor_spec
-    from pcm_phm.physics.params import default_params
-
-    params = default_params()
-    hist = records["history_id"].to_numpy()
-    order = np.lexsort((records["time_fh"].to_numpy(float), hist))
-    back = np.argsort(order)
-    out = {}
-    for sensor, cols in SENSOR_COLUMNS.items():
-        bad = np.zeros(len(records), dtype=bool)
-        for col in cols:
-            if col not in records.columns:
-                continue
-            v = records[col].to_numpy(float)
-            bad |= ~np.isfinite(v)
-            if col in _RANGE_SPEC:
-                spec = sensor_spec(params, _RANGE_SPEC[col])
-                bad |= (v < spec.range_lo) | (v > spec.range_hi)
-            bad |= _stuck(v[order], hist[order], STUCK_RECORDS)[back]
-        out[sensor] = bad
-    return out
-
-
-def _stuck(v: np.ndarray, hist: np.ndarray, n: int) -> np.ndarray:
-    """Records (sorted by history and time) that complete or continue a run of ``n`` equal
-    readings: a record is flagged from the ``n``-th equal reading on, when the run can be seen
-    (the run's first records are not flagged after the fact)."""
-    out = np.zeros(len(v), dtype=bool)
-    same = (v[1:] == v[:-1]) & (hist[1:] == hist[:-1])
-    run = 0
-    for i, s in enumerate(same, start=1):
-        run = run + 1 if s else 0
-        out[i] = run >= n - 1
-    return out

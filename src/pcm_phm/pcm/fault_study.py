@@ -166,7 +166,7 @@ def diagnosis_frame(
     ``fault``, its true ``truth`` component (:func:`component_of`; clogging histories without
     another fault are ``"filter"``) and ``detected`` (abnormal at or after ``onset_fh``; for
     clogging histories, from the start)."""
-    from pcm_phm.pcm.diagnosis import component_of
+    from pcm_phm.pcm.components import component_of
 
     d = diagnoser.diagnose(records)
     fault = records.groupby("history_id")["fault"].first()
@@ -205,7 +205,7 @@ def isolation_summary(diag: pd.DataFrame, classes: Sequence[str]) -> dict[str, A
     servovalve and a relief-seat leak are one group), ``group_accuracy``, ``group_accuracy_ci``,
     ``group_n_correct``; and the fault-free healthy histories wrongly found abnormal
     (``false_abnormal``)."""
-    from pcm_phm.pcm.diagnosis import group_of
+    from pcm_phm.pcm.components import group_of
 
     d = diag[diag["detected"] & (diag["truth"] != "healthy")]
     n, k = len(d), int((d["component"] == d["truth"]).sum())
