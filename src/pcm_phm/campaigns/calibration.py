@@ -1,0 +1,69 @@
+"""Fleet calibration from the nominal unit and the uncertainty model: the mission fleet's wear
+coefficient, the spread of a unit's critical degradation and a unit's own critical occlusion.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from pcm_phm.campaigns.plan_config import _context
+from pcm_phm.physics.fluid import FluidLaw, get_fluid
+from pcm_phm.physics.hp_filter import critical_occlusion
+from pcm_phm.physics.params import PCMParams
+from pcm_phm.scenarios.debris import debris_for_occlusion
+from pcm_phm.scenarios.uncertainty import perturb_fluid, perturb_params
+
+NOMINAL_PHASE_SNAPSHOTS = 4  # the nominal unit's snapshots per phase (mission calibration)
+NOMINAL_RATE_SEED = 20261216  # seed of the nominal unit's simulated rate table (calibration)
+NOMINAL_SNAPSHOTS = 8  # its snapshots per condition (the table's scatter then about 1-2 %)
+
+
+@functools.lru_cache(maxsize=4)
+def _mission_wear_coefficient(phi_crit: float) -> float:
+    """Archard coefficient [-] with which the nominal unit (nominal parameters, pilot and
+    environment intensities 1) flying the fleet's nominal mission mix reaches ``phi_crit`` at
+    the debris model's ``target_eol_fh``: its phases' simulated rates at k = 1
+    (:data:`NOMINAL_PHASE_SNAPSHOTS` snapshots each, seed :data:`NOMINAL_RATE_SEED`)."""
+    from pcm_phm.scenarios.missions import UnitUsage, default_missions
+    from pcm_phm.scenarios.usage import nominal_mission_rate, phase_rate_table
+
+    params, conditions, _, debris = _context()
+    lib = default_missions()
+    nominal = UnitUsage(dict(lib.fleet.mission_mix), 1.0, 1.0)
+    rates = phase_rate_table(
+        params, conditions, debris, lib, nominal, NOMINAL_RATE_SEED, NOMINAL_PHASE_SNAPSHOTS
+    )
+    per_fh = nominal_mission_rate(lib, rates, nominal.mission_mix)
+    return debris_for_occlusion(phi_crit, params, debris) / (per_fh * debris.target_eol_fh)
+
+
+CRITICAL_SPREAD_UNITS = 400
+CRITICAL_SPREAD_SEED = 20_261_215
+
+
+def critical_degradation_spread(params: PCMParams, phi_crit: float) -> list[float]:
+    """[mean, std] of a unit's critical degradation φ_crit,unit/φ_crit [-] over
+    :data:`CRITICAL_SPREAD_UNITS` units drawn from the uncertainty model (parameters and fluid law
+    as the histories draw them, a fixed seed): what the monitor knows of a unit's threshold
+    before seeing it (no history involved). Default tables: mean 0.9995, std 0.0089."""
+    _, _, unc, _ = _context()
+    fluid_th = get_fluid(params.fluid.name)
+    ss = np.random.SeedSequence(CRITICAL_SPREAD_SEED)
+    ratios = []
+    for s_par, s_fluid in (s.spawn(2) for s in ss.spawn(CRITICAL_SPREAD_UNITS)):
+        unit = perturb_params(params, unc, np.random.default_rng(s_par))
+        fluid = perturb_fluid(fluid_th, unc, np.random.default_rng(s_fluid))
+        ratios.append(unit_critical_occlusion(unit, fluid) / phi_crit)
+    r = np.asarray(ratios)
+    return [float(r.mean()), float(r.std(ddof=1))]
+
+
+def unit_critical_occlusion(unit: PCMParams, fluid: FluidLaw) -> float:
+    """The unit's own critical occlusion [-]: the occlusion at which its (perturbed) HP filter, with
+    its true fluid law, reaches the indicator setting (70 psid) at rated flow and 40 °C — the ΔP
+    indicator of that unit trips there, so its end of life is there (issue 10). Across units of the
+    default uncertainty table: mean 0.909, std 0.007, range 0.886–0.925 (200 units), against the
+    nominal filter's 0.910."""
+    return float(critical_occlusion(unit.hp_filter, fluid))
