@@ -7,14 +7,9 @@
 
 from __future__ import annotations
 
-from pcm_phm.report.html import (
-    GOALS,
-    PAPER_REFERENCE,
-    REPORT_FIGURES,
-    REQUIRED_FEATURE_KEYS,
-    load_study,
-    render_report,
-)
+from pcm_phm.report.goals import GOALS, PAPER_REFERENCE
+from pcm_phm.report.html import load_study, render_report
+from pcm_phm.report.study_folder import REPORT_FIGURES, REQUIRED_FEATURE_KEYS
 
 __all__ = [
     "GOALS",

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from pcm_phm.io import save_figure_atomic
-from pcm_phm.report.html import format_interval, format_value
+from pcm_phm.report.formatting import format_interval, format_value
 
 COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("ra_lambda", "RA at λ points (mean)", "percent"),

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pcm_phm.report.html import format_seconds, format_with_interval
+from pcm_phm.report.formatting import format_seconds, format_with_interval
 
 FAULTS_FILENAME = "faults.json"
 """The fault study's JSON in the study folder (a copy of ``faults/faults.json``)."""

@@ -25,14 +25,9 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from pcm_phm.io import save_figure_atomic
-from pcm_phm.report.html import (
-    FEATURES,
-    FIGURES_DIRNAME,
-    GOALS,
-    PAPER_REFERENCE,
-    REPORT_FIGURES,
-    load_study,
-)
+from pcm_phm.report.goals import FEATURES, GOALS, PAPER_REFERENCE
+from pcm_phm.report.html import load_study
+from pcm_phm.report.study_folder import FIGURES_DIRNAME, REPORT_FIGURES
 
 _COLOURS = {"run": "#1f5fa8", "paper": "#9aa5b1", "goal": "#c0392b"}
 

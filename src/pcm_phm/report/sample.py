@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from pcm_phm import __version__
 from pcm_phm.io import write_text_atomic
 from pcm_phm.report.figures import save_png_atomic
-from pcm_phm.report.html import FIGURES_DIRNAME, REPORT_FIGURES
+from pcm_phm.report.study_folder import FIGURES_DIRNAME, REPORT_FIGURES
 
 # figures the study's stages draw; the report's own (results_vs_paper, ranking_scores) are
 # made by render_report itself
