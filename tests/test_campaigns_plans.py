@@ -184,13 +184,9 @@ def test_simulated_motion_wear_agrees_with_the_closed_form() -> None:
     pressure against the closed form on the condition table's RMS speeds (two independent paths:
     the command generator is built to those RMS speeds). Per condition within 15 %, the nominal
     mix within 5 %; linear in the wear coefficient; one 1-s snapshot scatters by < 10 %."""
+    from pcm_phm.campaigns.debris_rates import simulated_rate_table
     from pcm_phm.physics.params import default_params
-    from pcm_phm.scenarios.debris import (
-        DebrisModel,
-        captured_debris_rate,
-        simulated_debris_rate,
-        simulated_rate_table,
-    )
+    from pcm_phm.scenarios.debris import DebrisModel, captured_debris_rate, simulated_debris_rate
     from pcm_phm.simulation import simulate
 
     params, conds, model = default_params(), default_conditions(), DebrisModel()

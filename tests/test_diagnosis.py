@@ -244,7 +244,7 @@ def test_fault_study_tables_from_a_diagnosis(
     """The fault study's diagnosis outputs: per-fault signature detection with its interval,
     the confusion matrix on the detected faulty histories (its counts add up to ``n``), the
     fault-free histories' false abnormal count, the figure and the JSON layout."""
-    from pcm_phm.pcm.fault_study import (
+    from pcm_phm.studies.fault_study import (
         diagnosis_frame,
         isolation_summary,
         plot_confusion,

@@ -13,7 +13,7 @@ import pytest
 
 from pcm_phm.campaigns.plans import fault_plan
 from pcm_phm.errors import InputError
-from pcm_phm.pcm.fault_study import default_faults
+from pcm_phm.studies.fault_study import default_faults
 
 SMALL = {"fault": {"healthy_max_fh": 40.0, "onset_fh": 20.0, "duration_s": 0.3}}
 

@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 
 from pcm_phm.errors import InputError
-from pcm_phm.pcm.sensor_study import with_dp_accuracy
 from pcm_phm.physics.params import OFFSET_FROM_ACCURACY, default_params, params_from_dict
+from pcm_phm.studies.sensor_study import with_dp_accuracy
 
 
 def _table() -> dict:

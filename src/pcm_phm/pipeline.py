@@ -160,7 +160,7 @@ class FleetResult:
     def write(self, out: str | os.PathLike[str], figures: str | os.PathLike[str]) -> None:
         """The study layout: ``out/detection_<F>.json``, ``out/prognosis_<F>/`` (predictions,
         tracks, metrics, measurement model) and the figures under ``figures``."""
-        from pcm_phm.evaluation.figures import prognosis_figures, save_figures
+        from pcm_phm.pcm.plots import prognosis_figures, save_figures
 
         f, out_p, figs = self.feature, Path(out), Path(figures)
         out_p.mkdir(parents=True, exist_ok=True)

@@ -31,9 +31,8 @@ from pcm_phm.physics.fluid import P_ATM_PA, FluidLaw, get_fluid
 from pcm_phm.physics.model import Snapshot, initial_state, pack_parameters, run_snapshot
 from pcm_phm.physics.params import PCMParams, default_params
 from pcm_phm.physics.sensors import measure
-from pcm_phm.scenarios.conditions import Condition, demanded_speeds, get_condition
+from pcm_phm.scenarios.conditions import ACTUATORS, Condition, demanded_speeds, get_condition
 
-ACTUATORS = ("mra1", "mra2", "mra3", "tra")
 T_MIN_C, T_MAX_C = -54.0, 135.0  # operating range of MIL-PRF-5606 / -83282 systems [degC]
 SENSOR_COLUMNS = (
     "p_supply_pa",

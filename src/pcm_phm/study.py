@@ -30,7 +30,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from pcm_phm import __version__
+from pcm_phm._version import __version__
 from pcm_phm.errors import InputError
 from pcm_phm.io import json_safe, write_json_atomic
 
@@ -82,7 +82,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
         "inspection_interval_fh": 100.0,
         "feature": None,
     },
-    # Sensor study (issue 10, pcm_phm.pcm.sensor_study): the chain on the development fleet with
+    # Sensor study (issue 10, pcm_phm.studies.sensor_study): the chain on the development fleet with
     # filter dP sensors of these accuracy classes [fraction of full scale]; particles: 300 keep
     # the RA's Monte-Carlo noise (≈ 0.005, development DB) below its 95 % interval.
     "sensor_study": {"accuracies_fs": [0.001, 0.0025, 0.005, 0.01], "particles": 300},
@@ -356,13 +356,13 @@ def _fault_study(
     scheduler: str | None = None,
 ) -> dict[str, Any]:
     """Faults of the users, pump and sensors (issue 11) on the study's feature-selection database:
-    ``faults/`` (:func:`pcm_phm.api.run_fault_study`), ``faults.json`` and the figures; the
-    summary for ``metrics.json``. Its databases are built like the study's (local ``workers``
+    ``faults/`` (:func:`pcm_phm.studies.fault_study.run_fault_study`), ``faults.json`` and the
+    figures; the summary for ``metrics.json``. Its databases are built like the study's (local ``workers``
     or the Dask ``scheduler``); the stage owns ``faults/`` and replaces what an earlier
     configuration left there."""
     import shutil
 
-    from pcm_phm.api.faults import run_fault_study
+    from pcm_phm.studies.fault_study import run_fault_study
 
     fcfg = cfg["fault_study"]
     folder = out / FAULT_STUDY_DIRNAME
@@ -522,7 +522,7 @@ def run_study(
 
     @stage("sensor_study")
     def _sensors() -> dict[str, Any]:
-        from pcm_phm.pcm.sensor_study import sensor_study
+        from pcm_phm.studies.sensor_study import sensor_study
 
         scfg = cfg["sensor_study"]
         res = sensor_study(

@@ -40,7 +40,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pcm_phm import __version__
+from pcm_phm._version import __version__
 from pcm_phm.errors import InputError
 from pcm_phm.io import atomic_path
 

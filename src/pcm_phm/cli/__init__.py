@@ -21,7 +21,7 @@ import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from pcm_phm import __version__
+from pcm_phm._version import __version__
 from pcm_phm.cli._util import HelpFormatter, print_help
 from pcm_phm.errors import InputError
 

@@ -13,7 +13,7 @@ producing the predictions is the prognosis' job (:mod:`pcm_phm.pcm.prognosis`).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
@@ -23,8 +23,25 @@ from pcm_phm.evaluation.lambdas import score_unit
 from pcm_phm.evaluation.summary import prognosis_summary
 from pcm_phm.prognosis.rul import RULDistribution
 
-if TYPE_CHECKING:
-    from pcm_phm.pcm.prognosis import PrognosisSettings
+
+class ScoringSettings(Protocol):
+    """What the scores read of the prognosis' settings
+    (:class:`pcm_phm.pcm.prognosis.PrognosisSettings`): the feature, Saxena's α, λ, β, the
+    prognostic horizon's α and the bootstrap seed; ``summarise`` keeps its ``__dict__``."""
+
+    @property
+    def feature(self) -> str: ...
+    @property
+    def alpha(self) -> float: ...
+    @property
+    def lam(self) -> float: ...
+    @property
+    def beta(self) -> float: ...
+    @property
+    def alpha_ph(self) -> float: ...
+    @property
+    def ci_seed(self) -> int: ...
+
 
 LAMBDA_FIGURES = ("ra_lambda", "alpha_lambda_pass_", "ra_mean_0.9", "mae_fh")
 """Per-history figures taken from :func:`pcm_phm.evaluation.lambdas.score_unit` (its
@@ -43,7 +60,7 @@ def score_prediction(
     }
 
 
-def history_metrics(pred: pd.DataFrame, settings: PrognosisSettings) -> dict[str, Any]:
+def history_metrics(pred: pd.DataFrame, settings: ScoringSettings) -> dict[str, Any]:
     """Saxena metrics of one history's predictions (rows sorted by time)."""
     t = pred["time_fh"].to_numpy(float)
     rt = pred["rul_true_fh"].to_numpy(float)
@@ -75,7 +92,7 @@ def history_metrics(pred: pd.DataFrame, settings: PrognosisSettings) -> dict[str
 
 def summarise(
     predictions: pd.DataFrame,
-    settings: PrognosisSettings,
+    settings: ScoringSettings,
     failing: Sequence[int],
     undetected: Sequence[int] = (),
     n_faulty: int | None = None,

@@ -60,12 +60,12 @@ def temperature_sweep(
     row per window: ``degradation``, ``occlusion``, ``temperature_c``, ``seed``, the record
     columns and one column per feature.
     """
-    from pcm_phm.api.simulation import simulate
     from pcm_phm.campaigns.records import window_records
     from pcm_phm.features.model import with_features
     from pcm_phm.physics.fluid import get_fluid
     from pcm_phm.physics.hp_filter import critical_occlusion
     from pcm_phm.physics.params import default_params
+    from pcm_phm.simulation import simulate
 
     if not temperatures_c or not degradations or not seeds:
         raise InputError(

@@ -4,16 +4,21 @@ paper's Fig. 3), relative accuracy versus time, and the α-λ plot.
 Functions take the tables of :class:`pcm_phm.pcm.PrognosisResult` (``tracks``,
 ``predictions``) and :class:`~pcm_phm.prognosis.rul.RULDistribution` objects and return a
 ``matplotlib.figure.Figure`` (no pyplot state, any backend; save with ``fig.savefig``).
+:func:`prognosis_figures` makes those of a whole prognosed database, :func:`save_figures` writes
+them.
 """
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from pcm_phm.io import save_figure_atomic
 from pcm_phm.prognosis.rul import RULDistribution
 
 
@@ -139,3 +144,42 @@ def plot_alpha_lambda(
     ax.legend(fontsize=8)
     ax.set_title("α-λ accuracy")
     return fig
+
+
+def prognosis_figures(result: Any, hazard: tuple[float, float], title: str = "") -> dict[str, Any]:
+    """Figures of a :class:`~pcm_phm.pcm.prognosis.PrognosisResult`, by role:
+    ``ra_vs_time``, ``alpha_lambda`` (all histories) and, when RUL distributions were kept,
+    ``prognosis`` (degradation estimate, projections, RUL distribution at mid-prognosis of the
+    first kept history) and ``alpha_lambda_history`` (that history)."""
+    figs: dict[str, Any] = {}
+    if not len(result.predictions):
+        return figs
+    figs["ra_vs_time"] = plot_ra_vs_time(result.predictions)
+    figs["alpha_lambda"] = plot_alpha_lambda(result.predictions)
+    if result.distributions:
+        keys = sorted(result.distributions)
+        hid = keys[0][0]
+        times = [k for k in keys if k[0] == hid]
+        dist = result.distributions[times[len(times) // 2]]
+        tracks = result.tracks[result.tracks["history_id"] == hid]
+        eol = float(
+            result.predictions.loc[result.predictions["history_id"] == hid, "eol_fh"].iloc[0]
+        )
+        label = f"{title}, history {hid}" if title else f"history {hid}"
+        figs["prognosis"] = plot_prognosis(tracks, dist, hazard, eol, label)
+        figs["alpha_lambda_history"] = plot_alpha_lambda(result.predictions, history_id=hid)
+    return figs
+
+
+def save_figures(
+    figs: dict[str, Any], names: dict[str, str], folder: str | os.PathLike[str]
+) -> list[Path]:
+    """Save each figure whose role is in ``names`` (role -> file name) atomically under ``folder``."""
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for role, fig in figs.items():
+        if role not in names:
+            continue
+        written.append(save_figure_atomic(fig, out / names[role]))
+    return written

@@ -176,7 +176,7 @@ class PrognosisResult:
         """Write the figures (``ra_vs_time``, ``alpha_lambda``, ``prognosis``,
         ``alpha_lambda_history``, PNG) atomically under ``folder``; returns their paths.
         ``hazard``: the band [-] drawn on the prognosis figure (default: the settings' band)."""
-        from pcm_phm.evaluation.figures import prognosis_figures, save_figures
+        from pcm_phm.pcm.plots import prognosis_figures, save_figures
 
         lo, hi = hazard if hazard is not None else self.metrics["settings"]["hazard_degradation"]
         roles = ("ra_vs_time", "alpha_lambda", "prognosis", "alpha_lambda_history")

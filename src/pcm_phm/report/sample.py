@@ -20,7 +20,7 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
-from pcm_phm import __version__
+from pcm_phm._version import __version__
 from pcm_phm.io import write_text_atomic
 from pcm_phm.report.figures import save_png_atomic
 from pcm_phm.report.html import FIGURES_DIRNAME, REPORT_FIGURES
@@ -276,7 +276,7 @@ def sample_maintenance(seed: int = 0) -> dict[str, Any]:
 
 
 def sample_sensor_study(seed: int = 0) -> dict[str, Any]:
-    """A ``sensor_study.json`` (the layout of :mod:`pcm_phm.pcm.sensor_study`)."""
+    """A ``sensor_study.json`` (the layout of :mod:`pcm_phm.studies.sensor_study`)."""
     rng = np.random.default_rng(seed + 14)
     rows = []
     for k, a in enumerate((0.001, 0.0025, 0.005, 0.01)):

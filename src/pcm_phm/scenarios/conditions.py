@@ -21,6 +21,9 @@ from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
 
+ACTUATORS = ("mra1", "mra2", "mra3", "tra")
+"""The PCM's actuators (main-rotor 1-3, tail rotor), the order of every per-actuator entry: a
+condition's speeds and loads, the parameters' areas, the simulated columns."""
 NOMINAL_SUPPLY_PA = 2.07e7  # 207 bar (3000 psi) [Pa]
 COMMAND_STEP_S = 1.0e-3  # grid of the command synthesis [s]
 

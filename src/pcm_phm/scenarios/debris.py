@@ -20,17 +20,15 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 from scipy.optimize import brentq
 
 from pcm_phm.physics.params import PCMParams
-from pcm_phm.scenarios.conditions import NOMINAL_SUPPLY_PA, Condition
-
-if TYPE_CHECKING:  # pragma: no cover
-    from pcm_phm.simulation import SimulationResult
+from pcm_phm.scenarios.conditions import ACTUATORS, NOMINAL_SUPPLY_PA, Condition
 
 SECONDS_PER_HOUR = 3600.0
 NOMINAL_LIFE_FH = 3000.0
@@ -85,8 +83,16 @@ def captured_debris_rate(
     return total * SECONDS_PER_HOUR * model.lp_pass_fraction * model.capture_efficiency
 
 
+class SimulatedMotion(Protocol):
+    """What :func:`simulated_debris_rate` reads of a snapshot
+    (a :class:`~pcm_phm.simulation.SimulationResult`): its ``truth`` columns."""
+
+    @property
+    def truth(self) -> Mapping[str, Any]: ...
+
+
 def simulated_debris_rate(
-    result: SimulationResult,
+    result: SimulatedMotion,
     condition: Condition,
     params: PCMParams,
     model: DebrisModel,
@@ -99,8 +105,6 @@ def simulated_debris_rate(
     speeds ``true_v_<a>_m_s`` and supply pressure ``true_p_supply_pa`` (the load pressure is the
     condition's, scaled by ``load_scale``), then through the LP stage and the HP filter's capture
     as :func:`captured_debris_rate`, which uses the condition table's RMS speeds instead."""
-    from pcm_phm.simulation import ACTUATORS
-
     tr = result.truth
     p_s = np.asarray(tr["true_p_supply_pa"], dtype=float)
     total = 0.0
@@ -147,39 +151,6 @@ def nominal_debris_rate(
     return sum(c.share * captured_debris_rate(c, params, model) for c in conditions.values())
 
 
-def simulated_rate_table(
-    conditions: dict[str, Condition],
-    params: PCMParams,
-    model: DebrisModel,
-    seed: int | np.random.SeedSequence,
-    snapshots: int = 1,
-    duration_s: float = 1.0,
-    wear_coefficient: float = 1.0,
-) -> dict[str, float]:
-    """Condition -> captured debris per flight hour [m^3/h] of the PCM ``params`` from
-    ``snapshots`` simulated snapshots of ``duration_s`` each (:func:`simulated_debris_rate`,
-    averaged), a new filter, the condition's mean oil temperature. One 1-s snapshot's rate
-    scatters by 3-6 % (coefficient of variation over 8 seeds, nominal unit)."""
-    from pcm_phm.simulation import simulate
-
-    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    kids = seq.spawn(len(conditions) * snapshots)
-    out = {}
-    for j, (name, cond) in enumerate(conditions.items()):
-        rates = [
-            simulated_debris_rate(
-                simulate(0.0, cond, duration_s, kids[j * snapshots + r], params),
-                cond,
-                params,
-                model,
-                wear_coefficient,
-            )  # fmt: skip
-            for r in range(snapshots)
-        ]
-        out[name] = float(np.mean(rates))
-    return out
-
-
 def calibrate_wear_coefficient(
     conditions: dict[str, Condition],
     params: PCMParams,
@@ -189,10 +160,22 @@ def calibrate_wear_coefficient(
 ) -> float:
     """Archard wear coefficient k [-] so that the nominal mix reaches ``phi_crit`` at the target.
     ``rates``: the nominal unit's rate per condition at k = 1 [m^3/h] (default the closed form,
-    :func:`captured_debris_rate`; :func:`simulated_rate_table` for the simulated motion)."""
+    :func:`captured_debris_rate`; :func:`pcm_phm.campaigns.debris_rates.simulated_rate_table`
+    for the simulated motion)."""
     v_crit = debris_for_occlusion(phi_crit, params, model)
     if rates is None:
         per_fh = nominal_debris_rate(conditions, params, model)
     else:
         per_fh = sum(c.share * rates[name] for name, c in conditions.items())
     return v_crit / (per_fh * model.target_eol_fh)
+
+
+# pending: pcm_phm.campaigns.plans (being split elsewhere) still imports simulated_rate_table from here;
+# it moved up to pcm_phm.campaigns.debris_rates (it runs the simulator). Remove this and its
+# entry in tools/check_layers.py (PENDING) once the plans import it from there.
+def __getattr__(name: str) -> Any:
+    if name == "simulated_rate_table":
+        from pcm_phm.campaigns import debris_rates
+
+        return debris_rates.simulated_rate_table
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from pcm_phm.scenarios.conditions import Condition, default_conditions
+from pcm_phm.scenarios.conditions import ACTUATORS, Condition, default_conditions
 from pcm_phm.scenarios.missions import FlightPhase, Mission, ModelParams, Phase
 
 FT_M = 0.3048  # one foot [m]
@@ -281,8 +281,6 @@ class MissionCommands:
     def to_pandas(self) -> Any:
         """One row per sample: time, phase name, actuator positions and speeds, gusts."""
         import pandas as pd
-
-        from pcm_phm.simulation import ACTUATORS
 
         data: dict[str, Any] = {
             "time_s": self.time_s,

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.scenarios.conditions import ACTUATORS
 
 if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.scenarios.pilot import MissionCommands
@@ -30,8 +31,6 @@ def plot_mission(commands: MissionCommands, path: str | Path | None = None) -> A
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
-
-    from pcm_phm.simulation import ACTUATORS
 
     t_min = commands.time_s / 60.0
     fig, ax = plt.subplots(

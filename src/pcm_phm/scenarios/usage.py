@@ -6,10 +6,11 @@ independent flight conditions with flights:
 1. **Usage.** Each unit draws its mission mix, pilot intensity and environment (turbulence)
    intensity (:func:`pcm_phm.scenarios.missions.draw_usage`).
 2. **Wear per phase.** One snapshot of every phase the unit flies is simulated with the unit's
-   own parameters and intensities (:func:`phase_rate_table`); Archard's law on its simulated
-   actuator speeds and supply pressure gives the debris the HP filter captures per hour of that
-   phase (:func:`pcm_phm.scenarios.debris.simulated_debris_rate`; the LP stage and the
-   capture efficiency as everywhere). The error of that sampling, measured on the nominal unit
+   own parameters and intensities (:func:`pcm_phm.campaigns.debris_rates.phase_rate_table`);
+   Archard's law on its simulated actuator speeds and supply pressure gives the debris the HP
+   filter captures per hour of that phase
+   (:func:`pcm_phm.scenarios.debris.simulated_debris_rate`; the LP stage and the capture
+   efficiency as everywhere). The error of that sampling, measured on the nominal unit
    over 8 seeds: a phase's 1-s rate scatters by 7-33 % (median 16 %); a mission's expected rate
    by 6-19 % (offshore, with its long cruises, the most); the fleet mix's by 7.9 %. For one unit
    it is a fixed part of its own wear rate, like its wear coefficient (25 %).
@@ -45,9 +46,6 @@ from typing import Any
 
 import numpy as np
 
-from pcm_phm.physics.params import PCMParams
-from pcm_phm.scenarios.conditions import Condition
-from pcm_phm.scenarios.debris import DebrisModel, simulated_debris_rate
 from pcm_phm.scenarios.missions import (
     FlightPhase,
     Mission,
@@ -111,51 +109,6 @@ class ThermalModel:
 
 GROUND_CONDITION = "ground"
 """The condition of the phases flown on the ground (pre-flight run, deck turnaround, shutdown)."""
-
-
-def phase_rate_table(
-    unit: PCMParams,
-    conditions: dict[str, Condition],
-    debris: DebrisModel,
-    library: MissionLibrary,
-    usage: UnitUsage,
-    seed: int | np.random.SeedSequence,
-    snapshots: int = 1,
-    duration_s: float = 1.0,
-    wear_coefficient: float = 1.0,
-) -> dict[tuple[str, str], float]:
-    """(mission, phase) -> debris the HP filter captures per hour of that phase [m^3/h], for
-    every phase of the missions the unit flies (share > 0): the mean over ``snapshots``
-    simulated snapshots of ``duration_s`` (new filter, the phase's condition at its mean oil
-    temperature, the unit's pilot and environment intensities). Phases of the same dynamics
-    (:func:`phase_dynamics`: a ground run, take-off or shutdown flown alike in several
-    missions) share their snapshots: 29 simulated for the library's 38 phases."""
-    from pcm_phm.simulation import simulate
-
-    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    groups: dict[tuple[Any, ...], list[tuple[str, str]]] = {}
-    for m in sorted(usage.mission_mix):
-        if usage.mission_mix[m] > 0:
-            for p in sorted(library.mission(m).phases):
-                groups.setdefault(phase_dynamics(library.mission(m).phases[p]), []).append((m, p))
-    kids = seq.spawn(len(groups) * snapshots)
-    out: dict[tuple[str, str], float] = {}
-    for j, keys in enumerate(groups.values()):
-        m, p = keys[0]
-        cond = conditions[library.mission(m).phases[p].condition]
-        rates = [
-            simulated_debris_rate(
-                simulate(
-                    0.0, cond, duration_s, kids[j * snapshots + r], unit, mission=m, phase=p,
-                    pilot_intensity=usage.pilot_intensity,
-                    environment_intensity=usage.environment_intensity,
-                ),
-                cond, unit, debris, wear_coefficient,
-            )
-            for r in range(snapshots)
-        ]  # fmt: skip
-        out.update(dict.fromkeys(keys, float(np.mean(rates))))
-    return out
 
 
 def phase_dynamics(phase: Phase) -> tuple[Any, ...]:
@@ -349,3 +302,14 @@ def life_statistics(lives_fh: np.ndarray) -> dict[str, float]:
         "min_fh": float(ok.min()),
         "max_fh": float(ok.max()),
     }
+
+
+# pending: pcm_phm.campaigns.plans (being split elsewhere) still imports phase_rate_table from here;
+# it moved up to pcm_phm.campaigns.debris_rates (it runs the simulator). Remove this and its
+# entry in tools/check_layers.py (PENDING) once the plans import it from there.
+def __getattr__(name: str) -> Any:
+    if name == "phase_rate_table":
+        from pcm_phm.campaigns import debris_rates
+
+        return debris_rates.phase_rate_table
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

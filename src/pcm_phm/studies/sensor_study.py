@@ -25,6 +25,7 @@ interval coverage, each with its 95 % interval.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +35,12 @@ import numpy as np
 import pandas as pd
 
 from pcm_phm.errors import InputError
+from pcm_phm.features import FeatureModel
+from pcm_phm.features.model import with_features
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.parallel import fork_map
+from pcm_phm.physics.params import default_params
+from pcm_phm.pipeline import Pipeline, PipelineConfig
 
 DP_COLUMN = "dp_hp_filter_pa"
 TRUE_COLUMN = "true_dp_hp_filter_pa"
@@ -162,13 +168,6 @@ def _one_row(
     critical_spread: tuple[float, float],
 ) -> tuple[dict[str, Any], float]:
     """The chain with a class-``a`` ΔP sensor on feature ``feat``: its row and its seconds."""
-    import time
-
-    from pcm_phm.features import FeatureModel
-    from pcm_phm.features.model import with_features
-    from pcm_phm.physics.params import default_params
-    from pcm_phm.pipeline import Pipeline
-
     t0 = time.perf_counter()
     spec = default_params().sensors.dp_hp_filter
     fs_a = with_dp_accuracy(fs_records, a, spec.accuracy_fs, "sim_id")
@@ -224,10 +223,6 @@ def sensor_study(
         Classes run in this many processes (default: the machine's cores, at most the number of
         classes); the results do not depend on it (every class has its own seeds).
     """
-    from pcm_phm.parallel import fork_map
-    from pcm_phm.physics.params import default_params
-    from pcm_phm.pipeline import PipelineConfig
-
     classes = sorted(float(v) for v in accuracies_fs)
     if not classes or any(not 0 < a <= 1 for a in classes):
         raise InputError("accuracies_fs", list(accuracies_fs), "fractions of full scale in (0, 1]")

@@ -15,19 +15,26 @@ alarm, not that a rate is below 5 %.
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from pcm_phm.campaigns.plans import fault_plan
+from pcm_phm.campaigns.runner import build_database, load_records
 from pcm_phm.errors import InputError
 from pcm_phm.evaluation.intervals import clopper_pearson, clopper_pearson_upper
-from pcm_phm.io import save_figure_atomic
-
-if TYPE_CHECKING:  # pragma: no cover
-    from pcm_phm.pcm.diagnosis import Diagnoser
+from pcm_phm.features import FeatureModel
+from pcm_phm.features.model import with_features
+from pcm_phm.io import json_safe, save_figure_atomic, write_json_atomic
+from pcm_phm.pcm.diagnosis import Diagnoser, component_of, group_of
+from pcm_phm.pcm.prognosis import critical_spread
+from pcm_phm.physics.faults import FAULT_KINDS, severity_range
+from pcm_phm.physics.params import default_params
+from pcm_phm.pipeline import Pipeline, PipelineConfig
 
 DEFAULT_FAULT_FRACTIONS = (0.5, 1.0)
 """Severities as fractions of each fault's upper range (where it would need maintenance itself)."""
@@ -73,9 +80,6 @@ def default_faults(
     """``KIND[:WHERE]:SEVERITY`` for every kind of :data:`DEFAULT_FAULT_KINDS` at ``fractions``
     of its upper severity range (:func:`pcm_phm.physics.faults.severity_range`), and every sensor
     fault of :data:`DEFAULT_SENSOR_FAULTS` at ``sensor_fractions`` of its range, signed."""
-    from pcm_phm.physics.faults import FAULT_KINDS, severity_range
-    from pcm_phm.physics.params import default_params
-
     params = default_params()
     out = []
     for name in DEFAULT_FAULT_KINDS:
@@ -114,8 +118,6 @@ def false_alarm_table(
     (sensor validation before use, :meth:`Diagnoser.untrusted`), also
     ``false_alarm_rate_validated`` with ``_lo``/``_hi`` and ``n_alarms_validated``: the alarms
     left when the records the feature must not use are kept out."""
-    from pcm_phm.pipeline import Pipeline, PipelineConfig
-
     if "fault" not in fault_features.columns:
         raise InputError("fault_features", "no 'fault' column", "a fault database's records")
     faults = fault_features.groupby("history_id")["fault"].first()
@@ -166,8 +168,6 @@ def diagnosis_frame(
     ``fault``, its true ``truth`` component (:func:`component_of`; clogging histories without
     another fault are ``"filter"``) and ``detected`` (abnormal at or after ``onset_fh``; for
     clogging histories, from the start)."""
-    from pcm_phm.pcm.diagnosis import component_of
-
     d = diagnoser.diagnose(records)
     fault = records.groupby("history_id")["fault"].first()
     d["fault"] = fault.reindex(d["history_id"]).astype(str).to_numpy()
@@ -205,8 +205,6 @@ def isolation_summary(diag: pd.DataFrame, classes: Sequence[str]) -> dict[str, A
     servovalve and a relief-seat leak are one group), ``group_accuracy``, ``group_accuracy_ci``,
     ``group_n_correct``; and the fault-free healthy histories wrongly found abnormal
     (``false_abnormal``)."""
-    from pcm_phm.pcm.diagnosis import group_of
-
     d = diag[diag["detected"] & (diag["truth"] != "healthy")]
     n, k = len(d), int((d["component"] == d["truth"]).sum())
     kg = sum(
@@ -381,9 +379,6 @@ def ra_change_table(
     ``"none"`` histories of the same database), ``coverage_90``, ``detection_degradation_median``
     and ``n_histories``. ``manifest`` is the fault database's (hazard zone, critical occlusion and
     its spread over units). With a ``validator`` the chain validates the sensors before use."""
-    from pcm_phm.pcm.prognosis import critical_spread
-    from pcm_phm.pipeline import Pipeline, PipelineConfig
-
     hazard = (float(manifest["hazard_degradation"][0]), float(manifest["hazard_degradation"][1]))
     config = PipelineConfig(detector=detector, particles=int(particles), seed=int(seed))
     rows = []
@@ -404,3 +399,138 @@ def ra_change_table(
         ok = isinstance(r["ra_mean"], float) and isinstance(base, float)
         r["ra_change"] = float(r["ra_mean"]) - float(base) if ok else None  # type: ignore[arg-type]
     return pd.DataFrame(rows)
+
+
+def run_fault_study(
+    fs_db: str | os.PathLike[str],
+    out_dir: str | os.PathLike[str],
+    faults: Sequence[str] | None = None,
+    *,
+    histories: int = 4,
+    features: Sequence[str] = ("F_co", "F_AS"),
+    seed: int = 0,
+    detector: str = "ninety_ninety",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    overwrite: bool = False,
+    quiet: bool = True,
+    clogging: bool = False,
+    particles: int = 300,
+    filter_histories: int = 8,
+    training_histories: int | None = None,
+) -> dict[str, Any]:
+    """The fault study into ``out_dir``: the fault databases, ``faults.json`` (returned),
+    ``false_alarms.png`` and ``confusion.png``. The parameters are those of
+    :func:`pcm_phm.api.run_fault_study`, which also refuses to replace earlier outputs; the
+    study's fault stage (:mod:`pcm_phm.study`) calls this directly on the folder it owns."""
+    out = Path(out_dir)
+    if (
+        isinstance(filter_histories, bool)
+        or not isinstance(filter_histories, int)
+        or (filter_histories < 0)
+    ):
+        raise InputError("filter_histories", filter_histories, "an integer >= 0")
+    n_train = max(3, histories) if training_histories is None else training_histories
+    if isinstance(n_train, bool) or not isinstance(n_train, int) or n_train < 1:
+        raise InputError("training_histories", training_histories, "an integer >= 1")
+    specs = list(faults) if faults else default_faults()
+    plan = fault_plan(specs, histories, seed)
+    t0 = time.perf_counter()
+    fs = load_records(os.fspath(fs_db))
+    build_database(
+        plan,
+        out / "fault-db",
+        workers=workers,
+        scheduler=scheduler,
+        overwrite=overwrite,
+        quiet=quiet,
+    )
+    t_build = time.perf_counter() - t0
+    fm = FeatureModel.fit(fs)
+    fs_feat, fault_feat = with_features(fs, fm), with_features(load_records(out / "fault-db"), fm)
+    onset = float(plan.config["onset_fh"])
+    timings: dict[str, float] = {"fault_database": round(t_build, 3)}
+    diagnoser, signature, isolation = None, None, None
+    if filter_histories:
+        t1 = time.perf_counter()
+        # Training fleet: other units (seed + 1) and, for the default faults, other severities;
+        # the held-out fault-db/ and filter-db/ are read once, for the reported figures.
+        train_specs = training_faults(specs)
+        builds = {
+            "fault-db-training": fault_plan(train_specs, n_train, seed + 1),
+            "filter-db-training": fault_plan([], filter_histories, seed + 1, clogging=True),
+            "filter-db": fault_plan([], filter_histories, seed, clogging=True),
+        }
+        for name, p in builds.items():
+            build_database(
+                p,
+                out / name,
+                workers=workers,
+                scheduler=scheduler,
+                overwrite=overwrite,
+                quiet=quiet,
+            )
+        timings["diagnosis_databases"] = round(time.perf_counter() - t1, 3)
+        t2 = time.perf_counter()
+        diagnoser = Diagnoser.fit(
+            fs, [(load_records(out / "fault-db-training"), False),
+                 (load_records(out / "filter-db-training"), True)],
+        )  # fmt: skip
+        filt = with_features(load_records(out / "filter-db"), fm)
+        diag = pd.concat(
+            [diagnosis_frame(diagnoser, fault_feat, False, onset),
+             diagnosis_frame(diagnoser, filt, True, onset)], ignore_index=True,
+        )  # fmt: skip
+        signature = signature_table(diag)
+        isolation = isolation_summary(diag, diagnoser.components)
+        fd = diag[diag["fault"] == "clogging"]
+        isolation["filter_histories"] = {
+            "n": int(len(fd)), "detected": int(fd["detected"].sum()),
+            "isolated_filter": int((fd["detected"] & (fd["component"] == "filter")).sum()),
+            "untrusted": {f: int(filt.loc[diagnoser.untrusted(filt, f), "history_id"].nunique())
+                          for f in features},
+        }  # fmt: skip
+        timings["diagnosis"] = round(time.perf_counter() - t2, 3)
+    t3 = time.perf_counter()
+    table = false_alarm_table(fs_feat, fault_feat, features, onset, detector, diagnoser)
+    timings["false_alarms"] = round(time.perf_counter() - t3, 3)
+    meta: dict[str, Any] = {
+        "onset_fh": onset,
+        "histories_per_fault": int(plan.config["histories_per_fault"]),
+        "history_fh": float(plan.config["healthy_max_fh"]),
+        "detector": detector,
+        "timings_s": timings,
+    }
+    if diagnoser is not None:
+        meta["diagnoser"] = {**diagnoser.to_json(), "training_histories_per_fault": n_train,
+                             "filter_histories": filter_histories,
+                             "training_seed": seed + 1}  # fmt: skip
+    ra = None
+    if clogging:
+        t4 = time.perf_counter()
+        cplan = fault_plan(specs, histories, seed, clogging=True)
+        build_database(
+            cplan,
+            out / "fault-db-clogging",
+            workers=workers,
+            scheduler=scheduler,
+            overwrite=overwrite,
+            quiet=quiet,
+        )
+        clog_feat = with_features(load_records(out / "fault-db-clogging"), fm)
+        ra = ra_change_table(fs_feat, clog_feat, features, cplan.extra_manifest, particles, seed,
+                             detector)  # fmt: skip
+        if diagnoser is not None:  # the same chain with sensor validation and checked alarms
+            rv = ra_change_table(fs_feat, clog_feat, features, cplan.extra_manifest, particles,
+                                 seed, detector, diagnoser)  # fmt: skip
+            keep = ["ra_mean", "ra_mean_ci", "ra_change", "coverage_90",
+                    "detection_degradation_median"]  # fmt: skip
+            rv = rv[["feature", "fault", *keep]].rename(columns={k: f"{k}_validated" for k in keep})
+            ra = ra.merge(rv, on=["feature", "fault"], how="left")
+        timings["ra_under_faults"] = round(time.perf_counter() - t4, 3)
+    payload = json_safe(table_to_json(table, meta, ra, signature, isolation))
+    write_json_atomic(out / "faults.json", payload)
+    plot_false_alarms(table, out / "false_alarms.png")
+    if isolation is not None and isolation["n"]:
+        plot_confusion(isolation, out / "confusion.png")
+    return dict(payload)

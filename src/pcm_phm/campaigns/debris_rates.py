@@ -1,0 +1,95 @@
+"""Debris rates of simulated snapshots: what the database plans calibrate the wear on.
+
+Archard's law on a snapshot's own simulated motion
+(:func:`pcm_phm.scenarios.debris.simulated_debris_rate`) per operating condition
+(:func:`simulated_rate_table`, the hour-by-hour plans) or per mission phase of one unit
+(:func:`phase_rate_table`, ``[testing] usage = "missions"``; :mod:`pcm_phm.scenarios.usage`).
+They run the simulator, so they sit above :mod:`pcm_phm.simulation`, which reads the scenarios.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from pcm_phm.physics.params import PCMParams
+from pcm_phm.scenarios.conditions import Condition
+from pcm_phm.scenarios.debris import DebrisModel, simulated_debris_rate
+from pcm_phm.scenarios.missions import MissionLibrary, UnitUsage
+from pcm_phm.scenarios.usage import phase_dynamics
+from pcm_phm.simulation import simulate
+
+
+def simulated_rate_table(
+    conditions: dict[str, Condition],
+    params: PCMParams,
+    model: DebrisModel,
+    seed: int | np.random.SeedSequence,
+    snapshots: int = 1,
+    duration_s: float = 1.0,
+    wear_coefficient: float = 1.0,
+) -> dict[str, float]:
+    """Condition -> captured debris per flight hour [m^3/h] of the PCM ``params`` from
+    ``snapshots`` simulated snapshots of ``duration_s`` each
+    (:func:`~pcm_phm.scenarios.debris.simulated_debris_rate`, averaged), a new filter, the condition's mean oil temperature. One 1-s snapshot's rate
+    scatters by 3-6 % (coefficient of variation over 8 seeds, nominal unit)."""
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    kids = seq.spawn(len(conditions) * snapshots)
+    out = {}
+    for j, (name, cond) in enumerate(conditions.items()):
+        rates = [
+            simulated_debris_rate(
+                simulate(0.0, cond, duration_s, kids[j * snapshots + r], params),
+                cond,
+                params,
+                model,
+                wear_coefficient,
+            )  # fmt: skip
+            for r in range(snapshots)
+        ]
+        out[name] = float(np.mean(rates))
+    return out
+
+
+def phase_rate_table(
+    unit: PCMParams,
+    conditions: dict[str, Condition],
+    debris: DebrisModel,
+    library: MissionLibrary,
+    usage: UnitUsage,
+    seed: int | np.random.SeedSequence,
+    snapshots: int = 1,
+    duration_s: float = 1.0,
+    wear_coefficient: float = 1.0,
+) -> dict[tuple[str, str], float]:
+    """(mission, phase) -> debris the HP filter captures per hour of that phase [m^3/h], for
+    every phase of the missions the unit flies (share > 0): the mean over ``snapshots``
+    simulated snapshots of ``duration_s`` (new filter, the phase's condition at its mean oil
+    temperature, the unit's pilot and environment intensities). Phases of the same dynamics
+    (:func:`~pcm_phm.scenarios.usage.phase_dynamics`: a ground run, take-off or shutdown flown
+    alike in several missions) share their snapshots: 29 simulated for the library's 38 phases."""
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    groups: dict[tuple[Any, ...], list[tuple[str, str]]] = {}
+    for m in sorted(usage.mission_mix):
+        if usage.mission_mix[m] > 0:
+            for p in sorted(library.mission(m).phases):
+                groups.setdefault(phase_dynamics(library.mission(m).phases[p]), []).append((m, p))
+    kids = seq.spawn(len(groups) * snapshots)
+    out: dict[tuple[str, str], float] = {}
+    for j, keys in enumerate(groups.values()):
+        m, p = keys[0]
+        cond = conditions[library.mission(m).phases[p].condition]
+        rates = [
+            simulated_debris_rate(
+                simulate(
+                    0.0, cond, duration_s, kids[j * snapshots + r], unit, mission=m, phase=p,
+                    pilot_intensity=usage.pilot_intensity,
+                    environment_intensity=usage.environment_intensity,
+                ),
+                cond, unit, debris, wear_coefficient,
+            )
+            for r in range(snapshots)
+        ]  # fmt: skip
+        out.update(dict.fromkeys(keys, float(np.mean(rates))))
+    return out
