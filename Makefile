@@ -38,6 +38,7 @@ lint: setup
 	$(BIN)/ruff check src tests bench
 	$(BIN)/ruff format --check src tests bench
 	$(BIN)/mypy src/pcm_phm
+	$(BIN)/python tools/check_layers.py
 
 test: setup browser lint
 	$(BIN)/python -m pytest -m "not slow"

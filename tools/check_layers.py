@@ -115,7 +115,6 @@ def imports_of(module: str, path: Path, modules: dict[str, Path]) -> Iterator[Im
     is_package = path.name == "__init__.py"
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     for node in ast.walk(tree):
-        targets: list[str] = []
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -130,6 +129,8 @@ def imports_of(module: str, path: Path, modules: dict[str, Path]) -> Iterator[Im
                 stem = node.module or ""
             # `from a import b`: the submodule a.b when there is one, else the module a
             targets = [f"{stem}.{alias.name}" for alias in node.names] or [stem]
+        else:
+            continue
         for target in targets:
             if target == root or target.startswith(root + "."):
                 yield Import(module, _resolve(target, modules), path, node.lineno)
