@@ -60,10 +60,12 @@ if TYPE_CHECKING:  # pragma: no cover
 def __getattr__(name: str) -> Any:
     """Lazy exports: the :mod:`pcm_phm.api` functions, ``Monitor`` and ``AssessConfig``."""
     if name in API_FUNCTIONS:
+        # lazy: the API (numpy, pandas); `import pcm_phm` imports neither (tests/test_api.py)
         from pcm_phm import api
 
         return getattr(api, name)
     if name in ("Monitor", "AssessConfig"):
+        # lazy: the Monitor needs numpy and pandas; `import pcm_phm` imports neither
         from pcm_phm.records import monitor
 
         return getattr(monitor, name)

@@ -33,6 +33,7 @@ def fork_map(fn: Callable[[T], R], items: Sequence[T], workers: int = 1) -> Iter
         for item in items:
             yield fn(item)
         return
+    # lazy: process pools and threadpoolctl (about 30 ms) only with workers > 1
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 

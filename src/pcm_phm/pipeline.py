@@ -11,18 +11,20 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+import pandas as pd
+
+from pcm_phm.detection import get_detector, run_detection
+from pcm_phm.detection.run import DetectionResult
 from pcm_phm.errors import InputError
-from pcm_phm.io import write_json_atomic
+from pcm_phm.io import atomic_path, write_json_atomic
 
 if TYPE_CHECKING:  # pragma: no cover
-    import pandas as pd
-
-    from pcm_phm.detection.run import DetectionResult
     from pcm_phm.pcm.baselines import PopulationModel, TrainingSet
     from pcm_phm.pcm.diagnosis import Diagnoser
     from pcm_phm.pcm.prognosis import PrognosisResult
@@ -85,8 +87,6 @@ class PipelineConfig:
     population_weight: float = POPULATION_WEIGHT
 
     def __post_init__(self) -> None:
-        from pcm_phm.detection import get_detector
-
         p = self.particles
         if isinstance(p, bool) or not isinstance(p, int) or p < 2:
             raise InputError("particles", p, "an integer >= 2")
@@ -160,7 +160,7 @@ class FleetResult:
     def write(self, out: str | os.PathLike[str], figures: str | os.PathLike[str]) -> None:
         """The study layout: ``out/detection_<F>.json``, ``out/prognosis_<F>/`` (predictions,
         tracks, metrics, measurement model) and the figures under ``figures``."""
-        from pcm_phm.pcm.plots import prognosis_figures, save_figures
+        from pcm_phm.pcm.plots import prognosis_figures, save_figures  # lazy: matplotlib
 
         f, out_p, figs = self.feature, Path(out), Path(figures)
         out_p.mkdir(parents=True, exist_ok=True)
@@ -175,10 +175,6 @@ class FleetResult:
         pdir = self.prognosis.to_dir(out_p / f"prognosis_{f}")
         self.measurement_model.save(pdir / "measurement_model.json")
         if self.baseline_predictions:
-            import pandas as pd
-
-            from pcm_phm.io import atomic_path
-
             table = pd.concat(
                 [t.assign(baseline=n) for n, t in self.baseline_predictions.items()],
                 ignore_index=True,
@@ -248,6 +244,7 @@ class Pipeline:
     def measurement_model(self) -> MeasurementModel:
         """Step ``measurement_model``: the feature's table fitted on the feature-selection
         database (on first use; detection alone does not need it)."""
+        # lazy: the prognosis (numba, scipy; about 1 s): `pcm-phm detect` runs detection alone
         from pcm_phm.pcm.prognosis import fit_measurement_model
 
         return fit_measurement_model(self.fs_features, self.feature, self.config.covariates)
@@ -265,8 +262,6 @@ class Pipeline:
         return self.validator.diagnose(fleet)
 
     def _temperature_locked(self, fleet: pd.DataFrame) -> Any:
-        import numpy as np
-
         w = self.config.oil_temperature_window_c
         if w is None or "t_oil_c" not in fleet.columns:
             return np.zeros(len(fleet), dtype=bool)
@@ -276,8 +271,6 @@ class Pipeline:
     def untrusted(self, fleet: pd.DataFrame, diagnosis: pd.DataFrame | None = None) -> Any:
         """Mask of the records the ``validator`` does not trust for this feature (all False
         without one); ``diagnosis``: :meth:`_diagnose` of ``fleet`` (computed when omitted)."""
-        import numpy as np
-
         if self.validator is None or not len(fleet):
             return np.zeros(len(fleet), dtype=bool)
         return self.validator.untrusted(fleet, self.feature, diagnosis)
@@ -293,10 +286,6 @@ class Pipeline:
     def _detect(
         self, kept: pd.DataFrame, fleet: pd.DataFrame, diagnosis: pd.DataFrame | None = None
     ) -> DetectionResult:
-        from dataclasses import replace
-
-        from pcm_phm.detection import run_detection
-
         c = self.config
         det = run_detection(
             self.fs_features, kept, self.feature, c.detector, **dict(c.detector_options)
@@ -330,7 +319,7 @@ class Pipeline:
         workers: int = 1,
         population: PopulationModel | None = None,
     ) -> PrognosisResult:
-        from pcm_phm.pcm.prognosis import detection_times, prognose_database
+        from pcm_phm.pcm.prognosis import detection_times, prognose_database  # lazy: as above
 
         if not self._has_hazard:
             raise InputError("hazard", None, "the hazard zone on the degradation, for a prognosis")
@@ -346,7 +335,7 @@ class Pipeline:
     def training_set(self, training: pd.DataFrame) -> TrainingSet:
         """The run-to-failure histories of ``training`` as the baselines and the population
         model learn them (the records this chain keeps)."""
-        from pcm_phm.pcm.baselines import TrainingSet
+        from pcm_phm.pcm.baselines import TrainingSet  # lazy: the prognosis, as above
 
         kept = training[~self.locked_out(training)]
         return TrainingSet.from_records(kept, self.feature, self.measurement_model)
@@ -364,7 +353,8 @@ class Pipeline:
         run-to-failure ``training`` set (each history left out of its own training set with
         ``leave_one_out``: the fleet is its own training set), and of the particle filter alone
         when the prognosis pooled it with the population (``particle_filter``)."""
-        from pcm_phm.pcm.baselines import baseline_summaries, fleet_baselines
+        from pcm_phm.pcm.baselines import baseline_summaries, fleet_baselines  # lazy: as above
+        from pcm_phm.pcm.prognosis import PrognosisSettings  # lazy: as above
 
         mm = self.measurement_model
         kept = fleet[~self.locked_out(fleet)]
@@ -379,8 +369,6 @@ class Pipeline:
         failing = sorted(
             {int(h["history_id"]) for h in m["histories"]} | set(m["unprognosed_histories"])
         )
-        from pcm_phm.pcm.prognosis import PrognosisSettings
-
         settings = PrognosisSettings(**st)
         tables = {**tables, **prognosis.components}
         summaries = baseline_summaries(
@@ -404,6 +392,7 @@ class Pipeline:
         default the steps just run. The prognosis runs in ``workers`` processes (the result
         does not depend on it). ``training``: the run-to-failure fleet the baselines learn
         from (``leave_one_out``: it is ``fleet`` itself; :meth:`baselines`)."""
+        # lazy: the evaluation package imports the prognosis (numba; about 1 s), see above
         from pcm_phm.evaluation.summary import detection_summary
 
         def plain(name: str, fn: Callable[[], Any]) -> Any:
@@ -419,7 +408,7 @@ class Pipeline:
         train = self.training_set(training) if training is not None else None
         population = None
         if train is not None and self.config.population_weight > 0:
-            from pcm_phm.pcm.baselines import PopulationModel
+            from pcm_phm.pcm.baselines import PopulationModel  # lazy: as above
 
             population = PopulationModel(train, self.config.population_weight, leave_one_out)
         res = run("prognosis", lambda: self._prognose(kept, det, progress, workers, population))

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.physics import network as nw
 from pcm_phm.physics.faults import (
     Fault,
     faulted_fluid,
@@ -32,6 +33,8 @@ from pcm_phm.physics.model import Snapshot, initial_state, pack_parameters, run_
 from pcm_phm.physics.params import PCMParams, default_params
 from pcm_phm.physics.sensors import measure
 from pcm_phm.scenarios.conditions import ACTUATORS, Condition, demanded_speeds, get_condition
+from pcm_phm.scenarios.missions import default_missions, get_mission
+from pcm_phm.scenarios.pilot import phase_speed_demands
 
 T_MIN_C, T_MAX_C = -54.0, 135.0  # operating range of MIL-PRF-5606 / -83282 systems [degC]
 SENSOR_COLUMNS = (
@@ -93,6 +96,7 @@ class SimulationResult:
 
     def plot(self, path: str | Path | None = None) -> Any:
         """Figure of pressures, filter dP, flows and actuator positions; saved if ``path``."""
+        # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
         import matplotlib
 
         matplotlib.use("Agg")
@@ -154,7 +158,6 @@ def _mission_phase(mission: str | None, phase: str | None) -> tuple[Any, Any] | 
         if phase is not None:
             raise InputError("phase", phase, "a phase together with mission=NAME")
         return None
-    from pcm_phm.scenarios.missions import get_mission
 
     m = get_mission(mission)
     if phase is None:
@@ -255,9 +258,6 @@ def simulate(
         raise InputError("duration", duration, f"at least one output sample ({dt * decim:g} s)")
     n_total = n_settle + n_main
     if demands_m_s is None and mission_phase is not None:
-        from pcm_phm.scenarios.missions import default_missions
-        from pcm_phm.scenarios.pilot import phase_speed_demands
-
         m, ph = mission_phase
         vd = phase_speed_demands(
             m, ph, default_missions().model, n_total * dt, dt, rng_cmd,
@@ -285,7 +285,6 @@ def simulate(
     t: NDArray[np.float64] = np.asarray(
         (np.arange(ch.shape[0]) + 0.5) * dt * decim, dtype=np.float64
     )
-    from pcm_phm.physics import network as nw
 
     def c(name: str) -> NDArray[np.float64]:
         return np.asarray(ch[:, nw.CHANNELS.index(name)])

@@ -23,16 +23,46 @@ from __future__ import annotations
 
 import os
 import platform
+import shutil
 import time
 import tomllib
 from collections.abc import Callable
 from functools import partial
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
+
 from pcm_phm._version import __version__
+from pcm_phm.campaigns.plans import (
+    MONITORING_POINTS,
+    TEST_DEFAULTS,
+    feature_selection_plan,
+    testing_plan,
+)
+from pcm_phm.campaigns.runner import build_database, load_records
+from pcm_phm.detection.detectors import get_detector
 from pcm_phm.errors import InputError
+from pcm_phm.features import FeatureModel
+from pcm_phm.features.definitions import get_feature
+from pcm_phm.features.envelope import envelope_summary, plot_temperature_sweep, temperature_sweep
+from pcm_phm.features.model import with_features
+from pcm_phm.features.plots import plot_ranking
+from pcm_phm.features.ranking import rank_features
 from pcm_phm.io import json_safe, write_json_atomic
+from pcm_phm.maintenance.fleet import FleetSpec
+from pcm_phm.maintenance.run import run_on_study
+from pcm_phm.pcm.prognosis import critical_spread
+from pcm_phm.physics.plots import plot_filter_curve
+from pcm_phm.pipeline import Pipeline, PipelineConfig
+from pcm_phm.records.phme20 import find_data_dir, plot_validation, validate_phme20
+from pcm_phm.report import render_report
+from pcm_phm.scenarios.conditions import default_conditions
+from pcm_phm.scenarios.missions import default_missions
+from pcm_phm.scenarios.usage import monitoring_condition_shares
+from pcm_phm.studies.fault_study import run_fault_study
+from pcm_phm.studies.sensor_study import sensor_study
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "study": {"seed": 0, "features": ["F_co", "F_AS"], "phme20_data": None},
@@ -176,11 +206,6 @@ def _monitor_shares(testing: dict[str, Any]) -> dict[str, float] | None:
     ground runs every step, in flight every ``in_flight_step_fh``), rounded to 1e-6; None
     (the time shares) if the options are not a mission fleet's valid ones (the testing plan
     then names the error)."""
-    from pcm_phm.campaigns.plans import MONITORING_POINTS, TEST_DEFAULTS
-    from pcm_phm.scenarios.conditions import default_conditions
-    from pcm_phm.scenarios.missions import default_missions
-    from pcm_phm.scenarios.usage import monitoring_condition_shares
-
     points = testing.get("monitoring_points", list(MONITORING_POINTS))
     step, every = testing.get("step_fh", TEST_DEFAULTS["step_fh"]), testing.get("in_flight_step_fh")
     try:
@@ -198,9 +223,6 @@ def _monitor_shares(testing: dict[str, Any]) -> dict[str, float] | None:
 
 def _check_values(cfg: dict[str, Any]) -> None:
     """Check the values a late stage needs now, before minutes of database builds."""
-    from pcm_phm.detection.detectors import get_detector
-    from pcm_phm.features.definitions import get_feature
-
     get_detector(cfg["detection"]["detector"])
     feats = cfg["study"]["features"]
     if not isinstance(feats, list) or not feats:
@@ -258,7 +280,6 @@ def _check_values(cfg: dict[str, Any]) -> None:
         raise InputError(
             "config.maintenance.feature", mcfg["feature"], f"one of [study] features {feats}"
         )
-    from pcm_phm.maintenance.fleet import FleetSpec
 
     try:
         FleetSpec(
@@ -285,8 +306,6 @@ def evaluation_seed(cfg: dict[str, Any]) -> int:
 
 
 def _versions() -> dict[str, str]:
-    from importlib.metadata import PackageNotFoundError, version
-
     out = {"pcm-phm": __version__, "python": platform.python_version()}
     for pkg in ("numpy", "scipy", "numba", "pandas", "pyarrow", "matplotlib", "distributed"):
         try:
@@ -297,8 +316,6 @@ def _versions() -> dict[str, str]:
 
 
 def _default_phme20_dir() -> Path | None:
-    from pcm_phm.records.phme20 import find_data_dir
-
     try:
         return find_data_dir(None)
     except InputError:
@@ -308,9 +325,6 @@ def _default_phme20_dir() -> Path | None:
 def _maintenance(cfg: dict[str, Any], out: Path, figs: Path) -> dict[str, Any]:
     """Policies compared on both fleets (issue 12): ``maintenance.json``, its figure; the
     summary for ``metrics.json`` (selection, savings, the chosen and reference policies)."""
-    from pcm_phm.maintenance.fleet import FleetSpec
-    from pcm_phm.maintenance.run import run_on_study
-
     mcfg = cfg["maintenance"]
     feature = mcfg["feature"] or cfg["study"]["features"][0]
     spec = FleetSpec(
@@ -360,10 +374,6 @@ def _fault_study(
     figures; the summary for ``metrics.json``. Its databases are built like the study's (local ``workers``
     or the Dask ``scheduler``); the stage owns ``faults/`` and replaces what an earlier
     configuration left there."""
-    import shutil
-
-    from pcm_phm.studies.fault_study import run_fault_study
-
     fcfg = cfg["fault_study"]
     folder = out / FAULT_STUDY_DIRNAME
     payload = run_fault_study(
@@ -416,18 +426,6 @@ def run_study(
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Run the whole chain into ``out_dir``; returns the summary written to ``metrics.json``."""
-    import pandas as pd
-
-    from pcm_phm.campaigns.plans import feature_selection_plan, testing_plan
-    from pcm_phm.campaigns.runner import build_database, load_records
-    from pcm_phm.features import FeatureModel
-    from pcm_phm.features.model import with_features
-    from pcm_phm.features.plots import plot_ranking
-    from pcm_phm.features.ranking import rank_features
-    from pcm_phm.physics.plots import plot_filter_curve
-    from pcm_phm.pipeline import Pipeline, PipelineConfig
-    from pcm_phm.report import render_report
-
     cfg = config if config is not None else load_config()
     seed = int(cfg["study"]["seed"])
     timings: dict[str, float] = {}
@@ -494,7 +492,6 @@ def run_study(
     fm, fs_feat, te_feat, _ranking = _feat
     features = list(cfg["study"]["features"])
     pcfg = PipelineConfig.from_study(cfg)
-    from pcm_phm.pcm.prognosis import critical_spread
 
     spread = critical_spread(manifest)
     pipelines = {f: Pipeline(fs_feat, f, hazard, phi_crit, pcfg, spread) for f in features}
@@ -522,8 +519,6 @@ def run_study(
 
     @stage("sensor_study")
     def _sensors() -> dict[str, Any]:
-        from pcm_phm.studies.sensor_study import sensor_study
-
         scfg = cfg["sensor_study"]
         res = sensor_study(
             fs_df, te_df, features, hazard, phi_crit, accuracies_fs=scfg["accuracies_fs"],
@@ -539,12 +534,6 @@ def run_study(
 
     @stage("temperature_envelope")
     def _envelope() -> dict[str, Any]:
-        from pcm_phm.features.envelope import (
-            envelope_summary,
-            plot_temperature_sweep,
-            temperature_sweep,
-        )
-
         sweep = temperature_sweep(fm)
         mms = {f: p.measurement_model for f, p in pipelines.items()}
         payload = json_safe(envelope_summary(sweep, features, mms))
@@ -582,8 +571,6 @@ def run_study(
 
         @stage("phme20_validation")
         def _ph() -> Any:
-            from pcm_phm.records.phme20 import plot_validation, validate_phme20
-
             # the quick study (the tests') never reads the held-out validation runs: it scores
             # leave-one-condition-out on six training runs (two conditions of each size). The
             # full study reads the validation runs only: the leave-one-condition-out search

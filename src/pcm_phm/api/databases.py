@@ -15,7 +15,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 
 def _config_table(config: dict[str, Any] | PathLike | None) -> dict[str, Any] | None:
-    import tomllib
+    import tomllib  # lazy: tomllib and datetime (about 8 ms) only with a config file
 
     if config is None or isinstance(config, dict):
         return config
@@ -53,6 +53,7 @@ def _with_build_options(func: _F) -> _F:
 
 
 def _build(plan: Any, out_dir: PathLike, **options: Any) -> BuildReport:
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.campaigns.runner import build_database
 
     return build_database(plan, out_dir, **options)
@@ -106,6 +107,7 @@ def build_feature_selection_database(
     >>> rep.complete  # doctest: +SKIP
     True
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.campaigns.plans import feature_selection_plan
 
     table = _config_table(config)
@@ -170,6 +172,7 @@ def build_testing_database(
     >>> rep = pcm_phm.build_testing_database(  # doctest: +SKIP
     ...     "test-db", histories=2, healthy_histories=1, workers=1)
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.campaigns.plans import testing_plan
 
     table = _config_table(config)
@@ -204,6 +207,7 @@ def database_info(path: PathLike) -> dict[str, Any]:
     >>> pcm_phm.database_info("fs-db")["kind"]  # doctest: +SKIP
     'feature-selection'
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.campaigns.runner import database_info as _info
 
     return _info(path)
@@ -214,6 +218,7 @@ def read_database(
 ) -> tuple[Any, dict[str, Any]]:
     """Records and manifest of a database folder; :class:`InputError` on ``field`` if it is not
     one, or if its manifest's ``kind`` is not ``kind`` (a swapped database is named as such)."""
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     import pandas as pd
 
     text = os.fspath(path)
@@ -245,6 +250,7 @@ def read_database(
 
 def feature_tables(fs_db: PathLike, test_db: PathLike) -> tuple[Any, Any, Any, dict[str, Any]]:
     """Both record tables with the feature columns, the fitted model and the test manifest."""
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.features.model import FeatureModel, with_features
 
     fs, fs_manifest = read_database(fs_db, "fs_db", "feature-selection")
@@ -254,6 +260,7 @@ def feature_tables(fs_db: PathLike, test_db: PathLike) -> tuple[Any, Any, Any, d
 
 
 def check_feature(feature: str, fs: Any, test: Any) -> None:
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.features.definitions import get_feature
 
     get_feature(feature)

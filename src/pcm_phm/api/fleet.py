@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -60,6 +60,7 @@ class RankingResult:
 
     def plot(self, path: PathLike) -> None:
         """Bar chart of the scores (PNG, written atomically)."""
+        # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
         from pcm_phm.features.plots import plot_ranking
 
         plot_ranking(self.table, path)
@@ -87,6 +88,7 @@ def rank_features(fs_db: PathLike, test_db: PathLike) -> RankingResult:
     >>> ranking = pcm_phm.rank_features("fs-db", "test-db")  # doctest: +SKIP
     >>> ranking.to_pandas().head(3)  # doctest: +SKIP
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.features.ranking import rank_features as _rank
 
     fs, test, model, _ = feature_tables(fs_db, test_db)
@@ -140,8 +142,7 @@ def detect(
     >>> det = pcm_phm.detect("fs-db", "test-db", "F_co")  # doctest: +SKIP
     >>> det.false_alarm_rate, det.detection_degradation_median  # doctest: +SKIP
     """
-    from dataclasses import replace
-
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.detection import get_detector
     from pcm_phm.detection.run import resampled_false_alarm_rate
 
@@ -163,6 +164,7 @@ def detect(
         ):
             raise InputError("reference_records", reference_records, "an integer >= 0 or 'auto'")
         options["reference_records"] = reference_records
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.pipeline import Pipeline, PipelineConfig
 
     fs, test, _, _ = feature_tables(fs_db, test_db)
@@ -275,6 +277,7 @@ def prognose(
     >>> res = pcm_phm.prognose("fs-db", "test-db", "F_co", particles=500)  # doctest: +SKIP
     >>> res.metrics["ra_mean"]  # doctest: +SKIP
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.pipeline import Pipeline, PipelineConfig
 
     config = PipelineConfig(
@@ -295,6 +298,7 @@ def prognose(
     hazard = hazard_from_manifest(test_manifest, os.fspath(test_db))
     check_feature(feature, fs_feat, test_feat)
     phi_crit = test_manifest.get("phi_crit")
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.pcm.prognosis import critical_spread
 
     pipe = Pipeline(

@@ -101,6 +101,7 @@ def run_maintenance(
     >>> res = pcm_phm.run_maintenance("study-output", "study-output")  # doctest: +SKIP
     >>> res.to_pandas()[["name", "parameter", "cost_per_fh"]]  # doctest: +SKIP
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.io import write_json_atomic
     from pcm_phm.maintenance.costs import load_costs
     from pcm_phm.maintenance.fleet import FleetSpec

@@ -101,6 +101,7 @@ class AssessResult:
 
     def plot(self, path: PathLike) -> None:
         """RUL median and 90 % interval versus time, one panel per run (PNG, atomic)."""
+        # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
         import matplotlib
 
         matplotlib.use("Agg")
@@ -210,6 +211,7 @@ def assess(
     ...                      p_down_col="Downstream_Pressure(psi)", train=["train1.csv"])
     >>> res.to_pandas()[["time_s", "rul_median_s", "rul_capped"]].tail()  # doctest: +SKIP
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     import numpy as np
     import pandas as pd
     from tqdm import tqdm
@@ -302,6 +304,7 @@ class ValidationResult:
 
     def to_pandas(self) -> pd.DataFrame:
         """One row per assessed run (split, sample, scores), without the per-time series."""
+        # lazy: pandas only for the table; pcm_phm.api is loaded at the CLI's start-up
         import pandas as pd
 
         rows = [
@@ -312,12 +315,14 @@ class ValidationResult:
 
     def table(self) -> str:
         """The plain-text table the CLI prints."""
+        # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
         from pcm_phm.records.phme20 import format_table
 
         return format_table(self.data)
 
     def plot(self, path: PathLike) -> None:
         """RUL versus time for each validation run (PNG, atomic)."""
+        # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
         from pcm_phm.records.phme20 import plot_validation
 
         plot_validation(self.data, path)
@@ -360,6 +365,7 @@ def validate_phme20(
     >>> res = pcm_phm.validate_phme20(particles=1000, loco=False)  # doctest: +SKIP
     >>> print(res.table())  # doctest: +SKIP
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.records.assess import AssessConfig
     from pcm_phm.records.phme20 import find_data_dir
     from pcm_phm.records.phme20 import validate_phme20 as _validate

@@ -90,6 +90,7 @@ def simulate(
     >>> float(res.sensors["dp_hp_filter_pa"].max())
     20000.0
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.physics.params import PCMParams, load_params
     from pcm_phm.scenarios.conditions import get_condition
     from pcm_phm.simulation import simulate as _simulate
@@ -137,6 +138,7 @@ def mission_commands(
     >>> cmd.phases[0].phase.name, cmd.phases[-1].phase.name
     ('preflight_ground_run', 'shutdown')
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     import numpy as np
 
     from pcm_phm.scenarios.missions import default_missions, draw_flight
@@ -166,6 +168,7 @@ def simulation_size_bytes(duration: float, params: PCMParams | None = None) -> i
     >>> simulation_size_bytes(2.0) > 100_000
     True
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.physics.params import default_params
     from pcm_phm.simulation import output_rate_hz
 
@@ -201,6 +204,7 @@ class FilterCurve:
 
     def to_pandas(self) -> pd.DataFrame:
         """One row with the four figures (units in the column names)."""
+        # lazy: pandas only for the table; pcm_phm.api is loaded at the CLI's start-up
         import pandas as pd
 
         return pd.DataFrame(
@@ -240,6 +244,7 @@ def filter_curve(
     >>> 0.0 < fc.phi_crit < 1.0
     True
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.physics.fluid import get_fluid
     from pcm_phm.physics.hp_filter import critical_occlusion, filter_dp, hazard_occlusions
     from pcm_phm.physics.params import PCMParams, load_params

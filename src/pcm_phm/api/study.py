@@ -37,6 +37,7 @@ class StudyResult:
 
     def to_pandas(self) -> pd.DataFrame:
         """One row per fleet and feature with the scalar figures (``ra_mean``, ...)."""
+        # lazy: pandas only for the table; pcm_phm.api is loaded at the CLI's start-up
         import pandas as pd
 
         rows = []
@@ -95,6 +96,7 @@ def run_study(
     >>> res = pcm_phm.run_study("quick-study", quick=True)  # doctest: +SKIP
     >>> res.to_pandas()[["fleet", "feature", "ra_mean"]]  # doctest: +SKIP
     """
+    # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
     from pcm_phm.study import load_config
     from pcm_phm.study import run_study as _run
 

@@ -268,6 +268,7 @@ class DaskExecutor:
         return f"dask {self.address}"
 
     def _connect(self) -> Any:
+        # lazy: Dask's client (about 1 s) only with a scheduler address
         from distributed import Client
 
         try:
@@ -294,6 +295,7 @@ class DaskExecutor:
         """Yield each chunk's records as it completes on the cluster."""
         if not chunks:
             return
+        # lazy: Dask's client (about 1 s) only with a scheduler address
         from distributed import as_completed
 
         client = self._connect()

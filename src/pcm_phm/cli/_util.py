@@ -111,6 +111,7 @@ def human(args: argparse.Namespace) -> TextIO:
 
 def write_json(dest: str, payload: Any) -> None:
     """Strict JSON (NaN -> null) to ``dest``, atomically, or to stdout when ``dest`` is ``-``."""
+    # lazy: pcm_phm.io imports numpy; `import pcm_phm.cli` does not
     from pcm_phm.io import json_safe, write_json_atomic
 
     if dest == "-":

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pcm_phm.api import assess
 from pcm_phm.cli._util import add_command, add_overwrite, output_path, seed_arg
 from pcm_phm.errors import InputError
 from pcm_phm.io import atomic_path
@@ -44,8 +45,6 @@ pcm-phm assess --time-col t --dp-col dp --dp-unit kpa --failure-dp 140 --out rul
 
 
 def run(args: argparse.Namespace) -> int:
-    from pcm_phm.api import assess
-
     if not args.files:
         if args.train:
             raise InputError(

@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pcm_phm.api import build_feature_selection_database, build_testing_database, database_info
 from pcm_phm.cli._util import (
     add_command,
     add_command_group,
@@ -111,6 +112,7 @@ def register(subparsers: Any) -> None:
 
 
 def _build(args: argparse.Namespace, builder: Any, **plan: Any) -> int:
+    # lazy: the executors (pandas; about 0.5 s) only when a build runs, not at the CLI's start-up
     from pcm_phm.campaigns.executors import BuildError, TaskError
 
     try:
@@ -135,8 +137,6 @@ def _build(args: argparse.Namespace, builder: Any, **plan: Any) -> int:
 
 def run_feature_selection(args: argparse.Namespace) -> int:
     """Build the feature-selection database."""
-    from pcm_phm.api import build_feature_selection_database
-
     return _build(
         args, build_feature_selection_database, levels=args.levels, per_level=args.per_level,
         hazard_levels=args.hazard_levels,
@@ -145,8 +145,6 @@ def run_feature_selection(args: argparse.Namespace) -> int:
 
 def run_testing(args: argparse.Namespace) -> int:
     """Build the testing database."""
-    from pcm_phm.api import build_testing_database
-
     return _build(
         args,
         build_testing_database,
@@ -167,8 +165,6 @@ def size_text(n_bytes: int) -> str:
 
 def run_info(args: argparse.Namespace) -> int:
     """Print the summary of a database folder."""
-    from pcm_phm.api import database_info
-
     check_new("--json", args.json, args.overwrite)
     info = database_info(args.dir)
     if args.json:

@@ -13,6 +13,7 @@ from typing import Any
 
 import pandas as pd
 
+from pcm_phm.api import detect
 from pcm_phm.cli._util import (
     add_command,
     add_databases,
@@ -26,8 +27,6 @@ from pcm_phm.errors import InputError
 
 
 def run(args: argparse.Namespace) -> int:
-    from pcm_phm.api import detect
-
     check_new("--json", args.json, args.overwrite)
     check_new("--plot", args.plot, args.overwrite)
     result = detect(

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from pcm_phm.api import run_fault_study
 from pcm_phm.cli._util import add_command, add_overwrite, int_at_least, seed_arg
 
 
@@ -52,8 +53,6 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sub-command; returns the exit code."""
-    from pcm_phm.api import run_fault_study
-
     res = run_fault_study(
         args.fs_db, args.out, args.fault, histories=args.histories, seed=args.seed,
         workers=args.workers, overwrite=args.overwrite, clogging=args.clogging,

@@ -13,6 +13,7 @@ from typing import Any
 
 import pandas as pd
 
+from pcm_phm.api import rank_features
 from pcm_phm.cli._util import (
     add_command,
     add_command_group,
@@ -26,8 +27,6 @@ from pcm_phm.cli._util import (
 
 
 def run_rank(args: argparse.Namespace) -> int:
-    from pcm_phm.api import rank_features
-
     for flag, value in (
         ("--json", args.json),
         ("--model-out", args.model_out),

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from pcm_phm.api import filter_curve
 from pcm_phm.cli._util import add_command, add_overwrite, output_path
+from pcm_phm.errors import InputError
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -25,8 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from pcm_phm.api import filter_curve
-    from pcm_phm.errors import InputError
+    # lazy: physics.plots (scipy) for one unit; not at the CLI's start-up
     from pcm_phm.physics.plots import PSI_PA
 
     if args.plot is None:

@@ -11,7 +11,17 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from pcm_phm.cli._util import add_command, add_json, add_overwrite, human, int_at_least, seed_arg
+from pcm_phm.api import run_maintenance
+from pcm_phm.cli._util import (
+    add_command,
+    add_json,
+    add_overwrite,
+    check_new,
+    human,
+    int_at_least,
+    seed_arg,
+    write_json,
+)
 
 
 def _floats(text: str) -> list[float]:
@@ -86,9 +96,6 @@ def _fig(row: dict[str, Any], key: str, fmt: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sub-command; returns the exit code."""
-    from pcm_phm.api import run_maintenance
-    from pcm_phm.cli._util import check_new, write_json
-
     check_new("json", args.json, args.overwrite)
     result = run_maintenance(
         args.study, args.out, feature=args.feature, policies=args.policies,

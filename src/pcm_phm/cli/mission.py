@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from pcm_phm.api import mission_commands
 from pcm_phm.cli._util import add_command, add_overwrite, output_path, seed_arg
 
 
@@ -34,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from pcm_phm.api import mission_commands
+    # lazy: the mission table (about 30 ms); not at the CLI's start-up
     from pcm_phm.scenarios.missions import get_mission
 
     get_mission(args.name)  # a bad name before any work

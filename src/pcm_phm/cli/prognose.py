@@ -14,6 +14,7 @@ import argparse
 from typing import Any
 
 from pcm_phm.api import hazard_from_manifest as hazard_from_manifest
+from pcm_phm.api import prognose
 from pcm_phm.cli._util import add_command, add_databases, add_overwrite, int_at_least, seed_arg
 
 
@@ -72,8 +73,6 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sub-command; returns the exit code."""
-    from pcm_phm.api import prognose
-
     result = prognose(
         args.fs_db,
         args.test_db,

@@ -6,9 +6,13 @@ import argparse
 import math
 import sys
 
+from pcm_phm.api import simulate, simulation_size_bytes
 from pcm_phm.cli._util import add_command, add_overwrite, output_path, seed_arg
+from pcm_phm.cli.database import size_text
 from pcm_phm.errors import InputError
 from pcm_phm.io import atomic_path
+from pcm_phm.physics.faults import FAULT_KINDS, SENSOR_PLACES, fault_table
+from pcm_phm.physics.params import load_params
 
 LARGE_OUTPUT_BYTES = 100e6
 """Above this estimated table size [B] simulate warns before it starts."""
@@ -25,8 +29,6 @@ def _float(text: str) -> float:
 
 def _fault_help() -> list[str]:
     """One ``KIND[:WHERE] [low, high] unit`` entry per fault kind, for ``--help``."""
-    from pcm_phm.physics.faults import FAULT_KINDS, SENSOR_PLACES, fault_table
-
     rows = []
     for row in fault_table():
         kind = FAULT_KINDS[row["kind"]]
@@ -96,10 +98,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from pcm_phm.api import simulate, simulation_size_bytes
-    from pcm_phm.cli.database import size_text
-    from pcm_phm.physics.params import load_params
-
     if not math.isfinite(args.duration) or args.duration <= 0:
         raise InputError("--duration", args.duration, "a number of seconds > 0")
     out = output_path("--out", args.out, (".parquet",), args.overwrite)

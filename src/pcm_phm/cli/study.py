@@ -8,9 +8,12 @@ study stage on (``[fault_study] enabled = true``, :func:`pcm_phm.api.run_fault_s
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from pcm_phm.api import StudyResult as Result
 from pcm_phm.cli._util import add_command, add_workers
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -56,10 +59,7 @@ def _fig(m: dict[str, Any], key: str) -> str:
 def _run_study(args: argparse.Namespace) -> StudyResult:
     """:func:`pcm_phm.api.run_study` with ``--faults`` turning ``[fault_study] enabled`` on
     (the configuration is loaded here to set it; the API takes a file only)."""
-    import sys
-    from pathlib import Path
-
-    from pcm_phm.api import StudyResult as Result
+    # lazy: the study imports the whole library (seconds); not at the CLI's start-up
     from pcm_phm.study import load_config
     from pcm_phm.study import run_study as _run
 

@@ -14,6 +14,7 @@ import sys
 import time
 from typing import Any
 
+from pcm_phm.api import validate_phme20
 from pcm_phm.cli._util import (
     add_command,
     add_json,
@@ -30,8 +31,6 @@ REFERENCE_SECONDS = 43.0
 
 
 def run(args: argparse.Namespace) -> int:
-    from pcm_phm.api import validate_phme20
-
     check_new("--json", args.json, args.overwrite)
     check_new("--plot", args.plot, args.overwrite)
     estimate = REFERENCE_SECONDS * (0.25 if args.no_loco else 1.0) * args.particles / 4000

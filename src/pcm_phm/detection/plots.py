@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pcm_phm.errors import InputError
 from pcm_phm.io import save_figure_atomic
 
 if TYPE_CHECKING:
@@ -41,12 +42,11 @@ def plot_detection(
     ``history_id`` defaults to :func:`pick_history`; ``late_time_fh`` to the first record at
     80 % of the critical occlusion (the last record without degradation truth).
     """
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from pcm_phm.errors import InputError
 
     hid = pick_history(result) if history_id is None else int(history_id)
     if hid not in result.traces:

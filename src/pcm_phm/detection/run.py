@@ -61,6 +61,7 @@ import pandas as pd
 
 from pcm_phm.detection.baseline import Baseline
 from pcm_phm.detection.detectors import alarm_flags, get_detector, resolve_options
+from pcm_phm.detection.plots import plot_detection
 from pcm_phm.errors import InputError
 from pcm_phm.features.definitions import FEATURES
 
@@ -152,8 +153,6 @@ class DetectionResult:
 
     def plot(self, path: str, history_id: int | None = None, **kwargs: Any) -> None:
         """Fig.-3-like figure of one history (see :func:`pcm_phm.detection.plots.plot_detection`)."""
-        from pcm_phm.detection.plots import plot_detection
-
         plot_detection(self, path, history_id=history_id, **kwargs)
 
 

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from pcm_phm.detection.baseline import Baseline
 from pcm_phm.detection.detectors import alarm_flags, get_detector, resolve_options
+from pcm_phm.errors import InputError
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -60,8 +61,6 @@ class StreamingDetector:
         self.spec = get_detector(detector)
         self.options = resolve_options(self.spec, options)
         if self.options.get("reference_records", 0) not in (0, "auto"):
-            from pcm_phm.errors import InputError
-
             raise InputError(
                 "reference_records", self.options["reference_records"], "0 for a streaming detector"
             )

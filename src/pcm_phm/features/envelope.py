@@ -31,8 +31,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pcm_phm.campaigns.records import window_records
 from pcm_phm.errors import InputError
+from pcm_phm.features.model import with_features
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.physics.fluid import get_fluid
+from pcm_phm.physics.hp_filter import critical_occlusion
+from pcm_phm.physics.params import default_params
+from pcm_phm.simulation import simulate
 
 DEFAULT_TEMPERATURES_C = (-40.0, -20.0, 0.0, 20.0, 40.0, 60.0, 90.0)
 """Cold start to hot day [degC] (issue 10)."""
@@ -60,13 +66,6 @@ def temperature_sweep(
     row per window: ``degradation``, ``occlusion``, ``temperature_c``, ``seed``, the record
     columns and one column per feature.
     """
-    from pcm_phm.campaigns.records import window_records
-    from pcm_phm.features.model import with_features
-    from pcm_phm.physics.fluid import get_fluid
-    from pcm_phm.physics.hp_filter import critical_occlusion
-    from pcm_phm.physics.params import default_params
-    from pcm_phm.simulation import simulate
-
     if not temperatures_c or not degradations or not seeds:
         raise InputError(
             "temperatures_c", list(temperatures_c), "non-empty temperatures, degradations, seeds"
@@ -153,6 +152,7 @@ def plot_temperature_sweep(
 ) -> Path:
     """Each feature versus oil temperature at the swept degradations (mean and min–max over the
     seeds' records), with the validity window shaded (PNG, written atomically)."""
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(5.0 * len(features), 3.8), layout="constrained")

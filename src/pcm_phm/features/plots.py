@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from pcm_phm.features.ranking import METRICS
+from pcm_phm.features.ranking import METRICS, normalised_metrics
 from pcm_phm.io import save_figure_atomic
 
 
@@ -20,12 +20,11 @@ def _save(fig: object, path: str | os.PathLike[str]) -> str:
 
 def plot_ranking(ranking: pd.DataFrame, path: str | os.PathLike[str]) -> str:
     """Grouped bars of the normalised metrics and the score per feature; returns the path."""
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from pcm_phm.features.ranking import normalised_metrics
 
     names = list(ranking["feature"])
     cols = [*METRICS, "score"]
@@ -48,6 +47,7 @@ def plot_feature_vs_degradation(
     fs_features: pd.DataFrame, path: str | os.PathLike[str], features: Sequence[str]
 ) -> str:
     """Per feature, mean and 5-95 % band over the FS records versus degradation; returns the path."""
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
     import matplotlib
 
     matplotlib.use("Agg")

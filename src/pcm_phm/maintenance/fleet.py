@@ -185,7 +185,10 @@ class FleetLives:
     def from_tables(cls, records: pd.DataFrame, predictions: pd.DataFrame | None) -> FleetLives:
         """From a testing database's records (``history_id, healthy, eol_fh, time_fh``) and a
         prognosis' predictions table (``history_id, time_fh, p_eol_within_<h>fh``)."""
-        from pcm_phm.pcm.prognosis import EOL_HORIZONS_FH, eol_probability_column
+        from pcm_phm.pcm.prognosis import (  # lazy: the prognosis' names (numba; about 1 s) for reading its tables
+            EOL_HORIZONS_FH,
+            eol_probability_column,
+        )
 
         failing = records.loc[~records["healthy"].astype(bool)]
         per = failing.groupby("history_id", sort=True)["eol_fh"].first()
@@ -226,7 +229,7 @@ class FleetLives:
 
 def load_lives(database: str | Path, predictions: str | Path | None) -> FleetLives:
     """:class:`FleetLives` of a testing database folder and a ``predictions.parquet``."""
-    import pandas as pd
+    import pandas as pd  # lazy: pandas, for reading tables (this module is numpy only)
 
     data = Path(database) / "data"
     if not data.exists():

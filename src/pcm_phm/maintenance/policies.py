@@ -279,7 +279,9 @@ class WeibullOptimum:
 
 def fit_weibull(lives_fh: Any) -> tuple[float, float, tuple[float, float], tuple[float, float]]:
     """MLE 2-parameter Weibull of complete lives [fh]: (α [fh], β, α 95 % CI, β 95 % CI)."""
-    from reliability.Fitters import Fit_Weibull_2P
+    from reliability.Fitters import (
+        Fit_Weibull_2P,  # lazy: reliability (about 2 s) only for the Weibull fit
+    )
 
     x = np.asarray(lives_fh, dtype=float)
     if x.size < 2 or not np.all(np.isfinite(x)) or np.any(x <= 0):
@@ -299,8 +301,10 @@ def weibull_optimal_interval(
     C_p is the cost of a planned replacement, C_f that of an end of life in service (as good as
     new after either, q = 0). With β ≤ 1 or C_f ≤ C_p no finite optimum exists (run to failure).
     """
-    import matplotlib.pyplot as plt
-    from reliability.Repairable_systems import optimal_replacement_time
+    import matplotlib.pyplot as plt  # lazy: reliability draws with pyplot; closed below
+    from reliability.Repairable_systems import (
+        optimal_replacement_time,  # lazy: reliability (about 2 s) only for the Weibull optimum
+    )
 
     alpha, beta, a_ci, b_ci = fit_weibull(lives_fh)
     ort = optimal_replacement_time(

@@ -30,7 +30,8 @@ import pandas as pd
 
 from pcm_phm.errors import InputError
 from pcm_phm.evaluation.intervals import DEFAULT_N_BOOT
-from pcm_phm.maintenance.costs import CostTable
+from pcm_phm.io import json_safe, save_figure_atomic
+from pcm_phm.maintenance.costs import CostTable, load_costs
 from pcm_phm.maintenance.fleet import (
     FleetLives,
     FleetOutcome,
@@ -187,7 +188,6 @@ class MaintenanceResult:
 
     def to_json(self) -> dict[str, Any]:
         """What ``maintenance.json`` holds (``policies``: the evaluation fleet)."""
-        from pcm_phm.io import json_safe
 
         def rows(df: pd.DataFrame) -> list[dict[str, Any]]:
             return [
@@ -212,8 +212,9 @@ class MaintenanceResult:
 
     def plot(self, path: str | os.PathLike[str]) -> Path:
         """The risk-versus-cost figure of the evaluation fleet (PNG) at ``path``."""
-        from pcm_phm.io import save_figure_atomic
-        from pcm_phm.maintenance.plots import plot_risk_cost
+        from pcm_phm.maintenance.plots import (
+            plot_risk_cost,  # lazy: matplotlib, only for the figure
+        )
 
         feat = self.info.get("feature", "")
         title = f"evaluation fleet, prognosis with {feat}: risk versus cost (95 % intervals)"
@@ -282,8 +283,6 @@ def run_on_study(
     ci_seed: int = 0,
 ) -> MaintenanceResult:
     """Compare the policies on a study's fleets (see the module docstring)."""
-    from pcm_phm.maintenance.costs import load_costs
-
     t0 = time.perf_counter()
     names = check_policies(policies)
     spec = spec if spec is not None else FleetSpec()

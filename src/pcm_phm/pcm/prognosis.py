@@ -41,6 +41,9 @@ from pcm_phm.evaluation.scoring import score_prediction, summarise
 from pcm_phm.io import atomic_path, write_json_atomic
 from pcm_phm.parallel import fork_map
 from pcm_phm.pcm.baselines import PopulationModel, indicator
+from pcm_phm.physics.fluid import get_fluid
+from pcm_phm.physics.hp_filter import critical_occlusion
+from pcm_phm.physics.params import default_params
 from pcm_phm.prognosis import (
     CovariateAdjustment,
     HazardZone,
@@ -53,6 +56,7 @@ from pcm_phm.prognosis import (
 )
 from pcm_phm.prognosis.run import FilterSettings, run_history
 from pcm_phm.prognosis.tuning import snapshot_noise_fraction
+from pcm_phm.scenarios.debris import DebrisModel, debris_for_occlusion
 
 COVARIATE_TERMS: tuple[tuple[str, str], ...] = (
     ("log", "q_actuators_lvdt_m3s"),
@@ -176,6 +180,7 @@ class PrognosisResult:
         """Write the figures (``ra_vs_time``, ``alpha_lambda``, ``prognosis``,
         ``alpha_lambda_history``, PNG) atomically under ``folder``; returns their paths.
         ``hazard``: the band [-] drawn on the prognosis figure (default: the settings' band)."""
+        # lazy: matplotlib, only when the figures are drawn
         from pcm_phm.pcm.plots import prognosis_figures, save_figures
 
         lo, hi = hazard if hazard is not None else self.metrics["settings"]["hazard_degradation"]
@@ -211,11 +216,6 @@ def physics_clogging_law(phi_crit: float | None = None) -> tuple[float, float]:
     a = σ·χ_b·V_crit, the complete-blocking exponent at the debris volume V_crit that gives
     φ_crit (:mod:`pcm_phm.scenarios.debris`); the cake term makes up the rest of −ln(1 − φ_crit).
     """
-    from pcm_phm.physics.fluid import get_fluid
-    from pcm_phm.physics.hp_filter import critical_occlusion
-    from pcm_phm.physics.params import default_params
-    from pcm_phm.scenarios.debris import DebrisModel, debris_for_occlusion
-
     params = default_params()
     debris = DebrisModel()
     if phi_crit is None:

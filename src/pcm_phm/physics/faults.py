@@ -44,7 +44,7 @@ from typing import Any
 
 from pcm_phm.errors import InputError
 from pcm_phm.physics.fluid import FluidLaw, get_fluid
-from pcm_phm.physics.params import PCMParams, SensorSpec
+from pcm_phm.physics.params import PCMParams, SensorSpec, default_params
 
 ACTUATOR_PLACES = ("mra1", "mra2", "mra3", "tra")
 SENSOR_PLACES = (
@@ -432,8 +432,6 @@ def sensor_faults(faults: Iterable[Fault]) -> dict[str, list[tuple[str, float]]]
 def fault_table(params: PCMParams | None = None) -> list[dict[str, Any]]:
     """One row per kind: name, component, places, unit, allowed range (at ``params``'s first
     place for per-sensor ranges), source and description (README, ``--help``)."""
-    from pcm_phm.physics.params import default_params
-
     p = default_params() if params is None else params
     rows = []
     for k in FAULT_KINDS.values():

@@ -23,6 +23,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pcm_phm.errors import InputError
+
 CST_TO_M2S = 1.0e-6  # 1 cSt = 1e-6 m^2/s
 P_ATM_PA = 101_325.0
 
@@ -37,6 +39,7 @@ def fit_vogel(temperature_c: ArrayLike, nu_cst: ArrayLike) -> tuple[float, float
     >>> bool(abs(np.exp(a + b / (40 - c)) / 13.5e-6 - 1) < 0.01)
     True
     """
+    # lazy: scipy.optimize (about 0.5 s); physics.fluid is in the CLI's start-up
     from scipy.optimize import minimize_scalar
 
     t = np.asarray(temperature_c, dtype=float)
@@ -197,8 +200,6 @@ _CACHE: dict[str, FluidLaw] = {}
 
 def get_fluid(name: str = "MIL-PRF-5606") -> FluidLaw:
     """The theoretical law of a named fluid (``MIL-PRF-5606`` or ``MIL-PRF-83282``)."""
-    from pcm_phm.errors import InputError
-
     if name not in FLUID_DATA:
         raise InputError("fluid", name, f"one of {sorted(FLUID_DATA)}")
     if name not in _CACHE:

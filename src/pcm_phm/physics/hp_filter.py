@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq
 
+from pcm_phm.errors import InputError
 from pcm_phm.physics.fluid import FluidLaw
 from pcm_phm.physics.params import HPFilterParams
 
@@ -67,8 +68,6 @@ def filter_coefficients(
 ) -> FilterCoefficients:
     """Series coefficients of the HP filter at ``occlusion`` [-], viscosity [Pa s], density [kg/m^3]."""
     if not 0.0 <= occlusion <= 1.0:
-        from pcm_phm.errors import InputError
-
         raise InputError("occlusion", occlusion, "a number in [0, 1]")
     el: dict[str, tuple[float, float]] = {}
     d = p.port_diameter_m

@@ -182,6 +182,7 @@ def reference_solution(P: NDArray[np.float64], y0: NDArray[np.float64], vd_grid:
     ``t_eval_s[-1]`` with scipy's ``solve_ivp(method=...)`` (compiled right-hand side and
     finite-difference Jacobian). ``vd_grid`` (n, 4) [m/s] demanded speeds every ``dt_in_s`` [s]
     from ``t0_s``; ``atol`` defaults to ``rtol`` times the typical magnitude of each state."""
+    # lazy: scipy.integrate only for the reference solution (tests, bench)
     from scipy.integrate import solve_ivp
 
     vd = np.ascontiguousarray(vd_grid, dtype=np.float64)

@@ -23,6 +23,7 @@ def plot_filter_curve(
     occlusions: tuple[float, ...] | None = None,
 ) -> Any:
     """HP-filter dP versus flow at several temperatures (clean) and occlusions (40 degC)."""
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
     import matplotlib
 
     matplotlib.use("Agg")

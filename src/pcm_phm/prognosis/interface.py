@@ -50,6 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError
+from pcm_phm.prognosis.prediction import march
 from pcm_phm.prognosis.resampling import normalise_log_weights, resample_if_needed
 from pcm_phm.prognosis.rng import KernelRandom
 
@@ -160,8 +161,6 @@ class DegradationModel(ABC):
         self, x: FloatArray, q: FloatArray, t0: float, dt: float, n_steps: int, rng: KernelRandom
     ) -> FloatArray:
         """Time of event of each particle for the threshold quantiles ``q`` (module docstring)."""
-        from pcm_phm.prognosis.prediction import march
-
         w = np.full(np.shape(x)[0], 1.0 / max(np.shape(x)[0], 1))
         return march(self, x, w, q, t0, dt, int(n_steps), rng).time_of_event
 

@@ -157,6 +157,7 @@ class RULDistribution:
 
     def to_pandas(self) -> Any:
         """The samples as a DataFrame (``time_of_event``, ``rul``, ``weight``)."""
+        # lazy: pandas (about 0.4 s) only for the table
         import pandas as pd
 
         return pd.DataFrame(

@@ -57,6 +57,7 @@ from pcm_phm.evaluation.lambdas import (
     summarise_units,
 )
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.parallel import fork_map
 from pcm_phm.prognosis.baselines import exponential_rul, population_rul, predict_along
 from pcm_phm.prognosis.rul import RULDistribution
 from pcm_phm.records.assess import AssessConfig, RunAssessment, assess_run, learn_prior
@@ -269,8 +270,6 @@ def _evaluate(
     prior_options: Mapping[str, Any] | None = None,
     workers: int = 1,
 ) -> list[dict[str, Any]]:
-    from pcm_phm.parallel import fork_map
-
     prior = learn_prior(train, failure_dp_pa, config, **(prior_options or {}))
     horizon = config.horizon_factor * float(prior.lives.max())
 
@@ -405,7 +404,7 @@ def _fmt(v: Any, fmt: str) -> str:
 def plot_validation(result: dict[str, Any], path: str | os.PathLike[str]) -> None:
     """RUL versus time for each validation run: truth, α cone, method median and 90 % band,
     baseline. Written atomically as PNG."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -125,6 +125,7 @@ def plot_baselines(metrics: Mapping[str, Any], path: str | os.PathLike[str]) -> 
     tables = _tables(metrics)
     if not tables:
         return None
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
     import matplotlib
 
     matplotlib.use("Agg")

@@ -25,6 +25,7 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.report.baselines import plot_baselines
 from pcm_phm.report.html import (
     FEATURES,
     FIGURES_DIRNAME,
@@ -168,7 +169,6 @@ def make_report_figures(study_dir: str | os.PathLike[str]) -> list[Path]:
     written = [
         plot_results_vs_paper(metrics["features"], figures_dir / REPORT_FIGURES["results_vs_paper"])
     ]
-    from pcm_phm.report.baselines import plot_baselines
 
     side = plot_baselines(metrics, figures_dir / REPORT_FIGURES["baselines"])
     if side is not None:

@@ -21,6 +21,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from pcm_phm._version import __version__
+from pcm_phm.errors import InputError
 from pcm_phm.io import write_text_atomic
 from pcm_phm.report.figures import save_png_atomic
 from pcm_phm.report.html import FIGURES_DIRNAME, REPORT_FIGURES
@@ -424,8 +425,6 @@ def write_sample_study(
     root = Path(study_dir)
     unknown = set(omit_figures) - set(REPORT_FIGURES)
     if unknown:
-        from pcm_phm.errors import InputError
-
         raise InputError("omit_figures", sorted(unknown), f"keys of {sorted(REPORT_FIGURES)}")
     (root / FIGURES_DIRNAME).mkdir(parents=True, exist_ok=True)
     write_text_atomic(root / "metrics.json", json.dumps(sample_metrics(seed), indent=2))

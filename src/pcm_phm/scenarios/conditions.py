@@ -172,6 +172,7 @@ def demanded_speeds(
     max_speed_m_s: float = 0.15,
 ) -> NDArray[np.float64]:
     """Demanded speeds (n_steps + 1, 4) [m/s] for ``duration_s`` [s] at step ``dt_s`` [s]."""
+    # lazy: scipy.fft (about 0.3 s) only to synthesise commands
     from scipy.fft import next_fast_len
 
     n = int(round(duration_s / dt_s)) + 1

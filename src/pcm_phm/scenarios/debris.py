@@ -175,6 +175,7 @@ def calibrate_wear_coefficient(
 # entry in tools/check_layers.py (PENDING) once the plans import it from there.
 def __getattr__(name: str) -> Any:
     if name == "simulated_rate_table":
+        # lazy: pending, see above (campaigns.debris_rates runs the simulator)
         from pcm_phm.campaigns import debris_rates
 
         return debris_rates.simulated_rate_table

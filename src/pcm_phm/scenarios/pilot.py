@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 
 from pcm_phm.scenarios.conditions import ACTUATORS, Condition, default_conditions
 from pcm_phm.scenarios.missions import FlightPhase, Mission, ModelParams, Phase
+from pcm_phm.scenarios.plots import plot_mission
 
 FT_M = 0.3048  # one foot [m]
 GUSTS = ("u", "v", "w")
@@ -108,6 +109,7 @@ def discretise(
     a: NDArray[np.float64], b: NDArray[np.float64], dt_s: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Exact sampling of dx = A x dt + B dW at step ``dt_s`` [s] (Van Loan 1978): (Φ, Q_d)."""
+    # lazy: scipy.linalg (about 0.3 s) only on the mission path (simulation imports this module)
     from scipy.linalg import expm
 
     n = a.shape[0]
@@ -129,6 +131,7 @@ def _sqrt_psd(q: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def stationary_covariance(phi: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
     """P = Φ P Φᵀ + Q_d: the stationary state covariance of the sampled system."""
+    # lazy: scipy.linalg (about 0.3 s) only on the mission path
     from scipy.linalg import solve_discrete_lyapunov
 
     p = solve_discrete_lyapunov(phi, q)
@@ -280,6 +283,7 @@ class MissionCommands:
 
     def to_pandas(self) -> Any:
         """One row per sample: time, phase name, actuator positions and speeds, gusts."""
+        # lazy: pandas (about 0.4 s) only for the table
         import pandas as pd
 
         data: dict[str, Any] = {
@@ -295,8 +299,6 @@ class MissionCommands:
 
     def plot(self, path: str | Path | None = None) -> Any:
         """Figure of the phases over time and the actuator commands; saved if ``path``."""
-        from pcm_phm.scenarios.plots import plot_mission
-
         return plot_mission(self, path)
 
 

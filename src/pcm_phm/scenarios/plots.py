@@ -26,6 +26,7 @@ _CONDITION_COLOURS = {
 def plot_mission(commands: MissionCommands, path: str | Path | None = None) -> Any:
     """Phases (coloured by condition) over time [min], actuator position commands [mm], speed
     commands [mm/s] and gusts [m/s]; written atomically to ``path`` if given."""
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
     import matplotlib
 
     matplotlib.use("Agg")

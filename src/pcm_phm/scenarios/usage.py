@@ -309,6 +309,7 @@ def life_statistics(lives_fh: np.ndarray) -> dict[str, float]:
 # entry in tools/check_layers.py (PENDING) once the plans import it from there.
 def __getattr__(name: str) -> Any:
     if name == "phase_rate_table":
+        # lazy: pending, see above (campaigns.debris_rates runs the simulator)
         from pcm_phm.campaigns import debris_rates
 
         return debris_rates.phase_rate_table

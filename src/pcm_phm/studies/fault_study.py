@@ -231,6 +231,7 @@ def isolation_summary(diag: pd.DataFrame, classes: Sequence[str]) -> dict[str, A
 def plot_confusion(summary: dict[str, Any], path: str | os.PathLike[str]) -> Path:
     """The isolation confusion matrix (true component × isolated component, row-normalised
     colours, counts written) as a PNG, atomically."""
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn
     from matplotlib.figure import Figure
 
     conf = summary["confusion"]
@@ -285,6 +286,7 @@ def pooled_false_alarms(table: pd.DataFrame) -> dict[str, Any]:
 
 def plot_false_alarms(table: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     """The false-alarm matrix (fault × feature) as a heat map with the counts (PNG, atomically)."""
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn
     from matplotlib.figure import Figure
 
     faults = list(dict.fromkeys(table["fault"]))

@@ -115,6 +115,7 @@ class SensorStudyResult:
 
     def plot(self, path: str | os.PathLike[str]) -> Path:
         """Detection point and RUL accuracy versus the ΔP sensor's class (PNG, atomically)."""
+        # lazy: matplotlib (about 0.3 s) only when a figure is drawn
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=(10, 3.8), layout="constrained")
