@@ -26,8 +26,9 @@ def _mission_wear_coefficient(phi_crit: float) -> float:
     environment intensities 1) flying the fleet's nominal mission mix reaches ``phi_crit`` at
     the debris model's ``target_eol_fh``: its phases' simulated rates at k = 1
     (:data:`NOMINAL_PHASE_SNAPSHOTS` snapshots each, seed :data:`NOMINAL_RATE_SEED`)."""
+    from pcm_phm.campaigns.debris_rates import phase_rate_table
     from pcm_phm.scenarios.missions import UnitUsage, default_missions
-    from pcm_phm.scenarios.usage import nominal_mission_rate, phase_rate_table
+    from pcm_phm.scenarios.usage import nominal_mission_rate
 
     params, conditions, _, debris = _context()
     lib = default_missions()

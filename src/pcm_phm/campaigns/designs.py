@@ -13,13 +13,14 @@ from typing import Any
 
 import numpy as np
 
-from pcm_phm import __version__
+from pcm_phm._version import __version__
 from pcm_phm.campaigns.calibration import (
     NOMINAL_RATE_SEED,
     NOMINAL_SNAPSHOTS,
     _mission_wear_coefficient,
     critical_degradation_spread,
 )
+from pcm_phm.campaigns.debris_rates import simulated_rate_table
 from pcm_phm.campaigns.plan_config import (
     DEBRIS_SOURCES,
     FAULT_DEFAULTS,
@@ -43,7 +44,7 @@ from pcm_phm.campaigns.tasks import Plan, Task
 from pcm_phm.errors import InputError
 from pcm_phm.physics.params import default_params
 from pcm_phm.scenarios.conditions import Condition
-from pcm_phm.scenarios.debris import calibrate_wear_coefficient, simulated_rate_table
+from pcm_phm.scenarios.debris import calibrate_wear_coefficient
 
 
 def condition_counts(

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pcm_phm.campaigns.calibration import unit_critical_occlusion
+from pcm_phm.campaigns.debris_rates import simulated_rate_table
 from pcm_phm.campaigns.plan_config import _context
 from pcm_phm.physics.fluid import FluidLaw, get_fluid
 from pcm_phm.physics.params import PCMParams
@@ -21,7 +22,6 @@ from pcm_phm.scenarios.debris import (
     captured_debris_rate,
     debris_for_occlusion,
     occlusion_from_debris,
-    simulated_rate_table,
 )
 from pcm_phm.scenarios.uncertainty import perturb_fluid, perturb_params
 
@@ -81,8 +81,9 @@ def mission_trajectory(
     spread ``[testing] particle_size_rel_std``). The log runs to ``max_fh`` or, sooner, as far
     as the unit's history reads it (:func:`_flight_stop`, at least ``min_fh``): the same
     flights, so the same history, at a fraction of the draws."""
+    from pcm_phm.campaigns.debris_rates import phase_rate_table
     from pcm_phm.scenarios.missions import default_missions, draw_usage
-    from pcm_phm.scenarios.usage import ThermalModel, fly, phase_rate_table
+    from pcm_phm.scenarios.usage import ThermalModel, fly
 
     _, conditions, unc, debris = _context()
     lib = default_missions()

@@ -25,6 +25,7 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.report.baselines import plot_baselines
 from pcm_phm.report.goals import FEATURES, GOALS, PAPER_REFERENCE
 from pcm_phm.report.html import load_study
 from pcm_phm.report.study_folder import FIGURES_DIRNAME, REPORT_FIGURES
@@ -163,7 +164,6 @@ def make_report_figures(study_dir: str | os.PathLike[str]) -> list[Path]:
     written = [
         plot_results_vs_paper(metrics["features"], figures_dir / REPORT_FIGURES["results_vs_paper"])
     ]
-    from pcm_phm.report.baselines import plot_baselines
 
     side = plot_baselines(metrics, figures_dir / REPORT_FIGURES["baselines"])
     if side is not None:

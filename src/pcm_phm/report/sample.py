@@ -20,7 +20,8 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
-from pcm_phm import __version__
+from pcm_phm._version import __version__
+from pcm_phm.errors import InputError
 from pcm_phm.io import write_text_atomic
 from pcm_phm.report.figures import save_png_atomic
 from pcm_phm.report.study_folder import FIGURES_DIRNAME, REPORT_FIGURES
@@ -276,7 +277,7 @@ def sample_maintenance(seed: int = 0) -> dict[str, Any]:
 
 
 def sample_sensor_study(seed: int = 0) -> dict[str, Any]:
-    """A ``sensor_study.json`` (the layout of :mod:`pcm_phm.pcm.sensor_study`)."""
+    """A ``sensor_study.json`` (the layout of :mod:`pcm_phm.studies.sensor_study`)."""
     rng = np.random.default_rng(seed + 14)
     rows = []
     for k, a in enumerate((0.001, 0.0025, 0.005, 0.01)):
@@ -424,8 +425,6 @@ def write_sample_study(
     root = Path(study_dir)
     unknown = set(omit_figures) - set(REPORT_FIGURES)
     if unknown:
-        from pcm_phm.errors import InputError
-
         raise InputError("omit_figures", sorted(unknown), f"keys of {sorted(REPORT_FIGURES)}")
     (root / FIGURES_DIRNAME).mkdir(parents=True, exist_ok=True)
     write_text_atomic(root / "metrics.json", json.dumps(sample_metrics(seed), indent=2))

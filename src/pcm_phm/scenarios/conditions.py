@@ -21,6 +21,9 @@ from numpy.typing import NDArray
 
 from pcm_phm.errors import InputError, is_number
 
+ACTUATORS = ("mra1", "mra2", "mra3", "tra")
+"""The PCM's actuators (main-rotor 1-3, tail rotor), the order of every per-actuator entry: a
+condition's speeds and loads, the parameters' areas, the simulated columns."""
 NOMINAL_SUPPLY_PA = 2.07e7  # 207 bar (3000 psi) [Pa]
 COMMAND_STEP_S = 1.0e-3  # grid of the command synthesis [s]
 
@@ -164,6 +167,7 @@ def demanded_speeds(
     max_speed_m_s: float = 0.15,
 ) -> NDArray[np.float64]:
     """Demanded speeds (n_steps + 1, 4) [m/s] for ``duration_s`` [s] at step ``dt_s`` [s]."""
+    # lazy: scipy.fft (about 0.3 s) only to synthesise commands
     from scipy.fft import next_fast_len
 
     n = int(round(duration_s / dt_s)) + 1

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pcm_phm.io import save_figure_atomic
+from pcm_phm.scenarios.conditions import ACTUATORS
 
 if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.scenarios.pilot import MissionCommands
@@ -25,13 +26,12 @@ _CONDITION_COLOURS = {
 def plot_mission(commands: MissionCommands, path: str | Path | None = None) -> Any:
     """Phases (coloured by condition) over time [min], actuator position commands [mm], speed
     commands [mm/s] and gusts [m/s]; written atomically to ``path`` if given."""
+    # lazy: matplotlib (about 0.3 s) only when a figure is drawn (pyplot after the Agg backend)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
-
-    from pcm_phm.simulation import ACTUATORS
 
     t_min = commands.time_s / 60.0
     fig, ax = plt.subplots(
