@@ -42,6 +42,11 @@ lint: setup
 test: setup browser lint
 	$(BIN)/python -m pytest -m "not slow"
 
+# The tests marked slow (studies of their own: ~6 min on 2 cores); `make test` leaves them out.
+.PHONY: test-slow
+test-slow: setup
+	$(BIN)/python -m pytest -m slow
+
 study: setup
 	$(BIN)/pcm-phm study --out study-output
 

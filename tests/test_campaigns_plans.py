@@ -220,3 +220,20 @@ def test_testing_plan_with_debris_from_the_simulated_motion() -> None:
     assert sim.config["debris_source"] == "simulated" and "debris_source" not in plain.config
     with pytest.raises(InputError, match="debris_source"):
         testing_plan(1, 0, config={"testing": {"debris_source": "measured"}})
+
+
+def test_a_conditions_fleet_has_no_mission_options_or_columns() -> None:
+    """``[testing] usage = "conditions"`` (the study of such a fleet is a slow test): every record
+    is flown at one of the operating conditions, its oil temperature drawn from that condition's;
+    the config carries no mission option and the records no mission column."""
+    cfg = {"testing": {**TE_SMALL["testing"], "usage": "conditions"}}
+    plan = make_testing_plan(1, 0, seed=4, config=cfg)
+    mission_options = {"monitoring_points", "missions_table", "climate", "in_flight_step_fh"}
+    assert plan.config["usage"] == "conditions" and not mission_options & set(plan.config)
+    df = plan.run_task(plan.tasks[0])
+    assert not {"monitoring_point", "mission", "phase", "wear_volume_m3"} & set(df.columns)
+    conditions = default_conditions()
+    assert len(df) > 3 and set(df["condition"]) <= set(conditions)
+    mean = df["condition"].map(lambda c: conditions[c].oil_temperature_mean_c)
+    std = df["condition"].map(lambda c: conditions[c].oil_temperature_std_c)
+    assert ((df["t_oil_c"] - mean).abs() <= 6 * std).all()

@@ -176,6 +176,7 @@ def test_quick_study_temperature_envelope(quick_study: Path) -> None:
     assert 'id="envelope"' in (quick_study / "report.html").read_text()
 
 
+@pytest.mark.slow  # a second quick study on top of the first
 def test_rerun_reuses_complete_databases(
     quick_study: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -249,6 +250,7 @@ def test_the_study_fleets_fly_missions(quick_study: Path) -> None:
         assert m["features"][feat]["ra_mean"] is not None
 
 
+@pytest.mark.slow  # a study of its own
 def test_a_study_of_a_conditions_fleet(tmp_path: Path) -> None:
     """``[testing] usage = "conditions"`` gives the study before the missions: one flight
     condition per hour, no mission options in either fleet's config, the conditions' own oil
