@@ -16,6 +16,7 @@ import os
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from pcm_phm.campaigns.plans import feature_selection_plan, testing_plan
 from pcm_phm.campaigns.runner import build_database, load_records
@@ -34,6 +35,27 @@ def _fmt(s: dict, key: str) -> str:
     return "   -  " if v is None else f"{v:6.3f}"
 
 
+def development_fleet(out: Path, workers: int) -> tuple[dict, Any, Any, dict]:
+    """The default study's config, feature-selection and development feature tables and the
+    development manifest, building (or reusing) ``out/fs-db`` and ``out/test-db`` with the
+    study's own plans and seeds; the evaluation fleet is not built."""
+    cfg = load_config()
+    seed = int(cfg["study"]["seed"])
+    fs, te = cfg["feature_selection"], cfg["testing"]
+    fs_plan = feature_selection_plan(fs["levels"], fs["per_level"], seed,
+                                     config={"feature_selection": fs})  # fmt: skip
+    te_plan = testing_plan(te["histories"], te["healthy_histories"], seed + 1,
+                           config={"testing": te})  # fmt: skip
+    t0 = time.perf_counter()
+    build_database(fs_plan, out / "fs-db", workers=workers, quiet=True)
+    build_database(te_plan, out / "test-db", workers=workers, quiet=True)
+    print(f"databases: {time.perf_counter() - t0:.0f} s")
+    fm = FeatureModel.fit(load_records(out / "fs-db"))
+    fs_feat = with_features(load_records(out / "fs-db"), fm)
+    te_feat = with_features(load_records(out / "test-db"), fm)
+    return cfg, fs_feat, te_feat, te_plan.extra_manifest
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--dir", default="study-output", help="study folder (fs-db, test-db)")
@@ -41,22 +63,7 @@ def main() -> None:
     ap.add_argument("--features", nargs="+", default=["F_co", "F_AS"])
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args()
-    cfg = load_config()
-    seed = int(cfg["study"]["seed"])
-    fs, te = cfg["feature_selection"], cfg["testing"]
-    out = Path(args.dir)
-    fs_plan = feature_selection_plan(fs["levels"], fs["per_level"], seed,
-                                     config={"feature_selection": fs})  # fmt: skip
-    te_plan = testing_plan(te["histories"], te["healthy_histories"], seed + 1,
-                           config={"testing": te})  # fmt: skip
-    t0 = time.perf_counter()
-    build_database(fs_plan, out / "fs-db", workers=args.workers, quiet=True)
-    build_database(te_plan, out / "test-db", workers=args.workers, quiet=True)
-    print(f"databases: {time.perf_counter() - t0:.0f} s")
-    fm = FeatureModel.fit(load_records(out / "fs-db"))
-    fs_feat = with_features(load_records(out / "fs-db"), fm)
-    te_feat = with_features(load_records(out / "test-db"), fm)
-    manifest = te_plan.extra_manifest
+    cfg, fs_feat, te_feat, manifest = development_fleet(Path(args.dir), args.workers)
     hazard = tuple(float(v) for v in manifest["hazard_degradation"])
     base = PipelineConfig.from_study(cfg)
     for feat in args.features:

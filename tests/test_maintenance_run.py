@@ -252,7 +252,9 @@ def test_info_and_json(result: MaintenanceResult, tmp_path: Path) -> None:
     lives = result.info["lives"]
     assert lives["development"] == {
         "n": len(DEV_LIVES), "mean_fh": pytest.approx(np.mean(DEV_LIVES)), "min_fh": 310.0,
+        "max_fh": 880.0,
     }  # fmt: skip
+    assert result.info["span_warning"] is None  # 1200 fh a helicopter: every life fits
     assert lives["evaluation"]["n"] == len(EVAL_LIVES)
     assert lives["evaluation"]["mean_fh"] == pytest.approx(np.mean(EVAL_LIVES))
     assert result.info["fleet_spec"]["fleet_fh"] == 4800.0
