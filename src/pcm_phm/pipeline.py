@@ -178,18 +178,46 @@ class FleetResult:
         pdir = self.prognosis.to_dir(out_p / f"prognosis_{f}")
         self.measurement_model.save(pdir / "measurement_model.json")
         if self.baseline_predictions:
-            table = pd.concat(
-                [t.assign(baseline=n) for n, t in self.baseline_predictions.items()],
-                ignore_index=True,
-            )
             with atomic_path(pdir / "baselines.parquet") as tmp:
-                table.to_parquet(tmp, index=False)
+                baseline_table(self.baseline_predictions).to_parquet(tmp, index=False)
+            pf = self.baseline_predictions.get("particle_filter")
+            if pf is not None:  # the physics filter alone, with every column of predictions
+                with atomic_path(pdir / "particle_filter.parquet") as tmp:
+                    pf.to_parquet(tmp, index=False)
         names = {
             "ra_vs_time": f"ra_time_{f}.png",
             "alpha_lambda": f"alpha_lambda_{f}.png",
             "prognosis": f"prognosis_{f}.png",
         }
         save_figures(prognosis_figures(self.prognosis, self.hazard, f), names, figs)
+
+
+BASELINE_COLUMNS = (
+    "baseline", "history_id", "time_fh", "rul_true_fh", "rul_median_fh", "rul_p05_fh",
+    "rul_p25_fh", "rul_p75_fh", "rul_p95_fh", "ra", "alpha_mass", "ph_mass", "detection_time_fh",
+    "eol_fh",
+)  # fmt: skip
+"""Columns of ``baselines.parquet``: what every predictor defines. A point predictor's
+percentiles are its point (a point prediction is a distribution with all its mass there)."""
+
+
+def baseline_table(tables: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
+    """Every predictor's rows in one long table (column ``baseline``), no NaN: the
+    :data:`BASELINE_COLUMNS` (a point predictor's percentiles filled with its point).
+
+    >>> t = pd.DataFrame({"history_id": [1], "time_fh": [10.0], "rul_true_fh": [90.0],
+    ...                   "rul_median_fh": [80.0], "ra": [0.89], "alpha_mass": [1.0],
+    ...                   "ph_mass": [1.0], "detection_time_fh": [10.0], "eol_fh": [100.0]})
+    >>> baseline_table({"population_mean": t})[["rul_p05_fh", "rul_p95_fh"]].values.tolist()
+    [[80.0, 80.0]]
+    """
+    parts = []
+    for name, t in tables.items():
+        t = t.assign(baseline=name)
+        for c in ("rul_p05_fh", "rul_p25_fh", "rul_p75_fh", "rul_p95_fh"):
+            t[c] = t[c].fillna(t["rul_median_fh"]) if c in t else t["rul_median_fh"]
+        parts.append(t[list(BASELINE_COLUMNS)])
+    return pd.concat(parts, ignore_index=True)
 
 
 class Pipeline:
