@@ -38,6 +38,14 @@ Chosen on the development fleet only, each history left out of its own training 
 (``python bench/population_weight.py --dir study-output``): RA at the λ points 0.898 / 0.906 /
 0.893 / 0.886 / 0.884 for F_co and 0.879 / 0.904 / 0.908 / – / 0.887 for F_AS at
 w = 0 / 0.25 / 0.5 / 0.75 / 1; 0.25 has the best mean over the two features (0.905)."""
+RUL_POOL = 0.5
+"""Default weight β of the previous pooled prediction in each reported RUL distribution [-]
+(:class:`~pcm_phm.prognosis.smoothing.TemporalPool`). Chosen on the development fleet only,
+each history left out of its own training set (``python bench/rul_pooling.py --dir
+study-output --betas 0 0.3 0.5 0.7``): ra_lambda 0.905 / 0.905 / 0.905 / 0.904 (F_co) and
+0.905 / 0.906 / 0.906 / 0.905 (F_AS), median steps above 10 x the step that the degradation
+estimate does not explain 17 / 7 / 5 / 5 (F_co) and 1 / 0 / 0 / 0 (F_AS); 0.5 is the largest β
+within 0.001 of the best mean ra_lambda."""
 THRESHOLDS = ("critical", "zone")
 
 
@@ -74,6 +82,10 @@ class PipelineConfig:
         Weight w of the training fleet's similarity posterior in the pooled prediction
         (1 − w for the particle filter; :class:`~pcm_phm.pcm.baselines.PopulationModel`), used
         when the chain runs with a training fleet; 0 gives the particle filter alone.
+    rul_pool : float
+        Weight β of the previous pooled prediction in each reported RUL distribution
+        (:class:`~pcm_phm.prognosis.smoothing.TemporalPool`, in [0, 1)); 0 reports each
+        prediction as it is.
     """
 
     detector: str = "ninety_ninety"
@@ -86,6 +98,7 @@ class PipelineConfig:
     detector_options: tuple[tuple[str, Any], ...] = ()
     oil_temperature_window_c: tuple[float, float] | None = (0.0, 90.0)
     population_weight: float = POPULATION_WEIGHT
+    rul_pool: float = RUL_POOL
 
     def __post_init__(self) -> None:
         p = self.particles
@@ -101,6 +114,8 @@ class PipelineConfig:
         pw = self.population_weight
         if not is_number(pw) or not 0.0 <= pw <= 1.0:
             raise InputError("population_weight", pw, "a weight in [0, 1]")
+        if not is_number(self.rul_pool) or not 0.0 <= self.rul_pool < 1.0:
+            raise InputError("rul_pool", self.rul_pool, "a weight in [0, 1)")
         w = self.oil_temperature_window_c
         if w is not None and not (len(w) == 2 and float(w[0]) < float(w[1])):
             raise InputError(
@@ -360,7 +375,7 @@ class Pipeline:
             hazard_degradation=self.hazard, phi_crit=self.phi_crit, n_particles=c.particles,
             seed=c.seed, method=c.method, threshold=c.threshold, tune_noise=c.tune_noise,
             critical_spread=self.critical_spread, progress=progress, workers=workers,
-            population=population,
+            population=population, rul_pool=c.rul_pool,
         )  # fmt: skip
 
     def training_set(self, training: pd.DataFrame) -> TrainingSet:

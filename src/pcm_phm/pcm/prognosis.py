@@ -36,7 +36,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from pcm_phm.errors import InputError
+from pcm_phm.errors import InputError, is_number
 from pcm_phm.evaluation.scoring import score_prediction, summarise
 from pcm_phm.io import atomic_path, write_json_atomic
 from pcm_phm.parallel import fork_map
@@ -55,6 +55,7 @@ from pcm_phm.prognosis import (
     RULDistribution,
 )
 from pcm_phm.prognosis.run import FilterSettings, run_history
+from pcm_phm.prognosis.smoothing import TemporalPool
 from pcm_phm.prognosis.tuning import snapshot_noise_fraction
 from pcm_phm.reprs import short_repr
 from pcm_phm.scenarios.debris import DebrisModel, debris_for_occlusion
@@ -128,6 +129,7 @@ class PrognosisSettings:
     threshold: str = "critical"
     ci_seed: int = 0
     critical_spread: tuple[float, float] = (1.0, 0.0)
+    rul_pool: float = 0.0
 
 
 @dataclass
@@ -430,6 +432,7 @@ def prognose_history(
     tracks: list[dict[str, Any]] = []
     kept: dict[float, RULDistribution] = {}
     sim = population.filter(hm.history_id, settings.horizon_fh) if population else None
+    pool = TemporalPool(settings.rul_pool) if settings.rul_pool > 0 else None
     if sim is not None:
         hi = indicator(history, feature, mm)
         hi_t, hi_z = hi["time_fh"].to_numpy(float), hi["hi"].to_numpy(float)
@@ -474,6 +477,8 @@ def prognose_history(
                                            detection_time_fh, settings, common))  # fmt: skip
             w = population.weight
             dist = RULDistribution.mixture([dist, sim.predict(t)], [1.0 - w, w])
+        if pool is not None:  # the reported distribution moves smoothly unless the data jump
+            dist = pool.update(dist)
         preds.append(
             _prediction_row(
                 dist, hm.history_id, t, r_true, eol, detection_time_fh, settings, common
@@ -557,6 +562,7 @@ def prognose_database(
     progress: bool = False,
     workers: int = 1,
     population: PopulationModel | None = None,
+    rul_pool: float = 0.0,
 ) -> PrognosisResult:
     """Prognose every detected faulty history of a testing database and score it.
 
@@ -629,6 +635,11 @@ def prognose_database(
         The training fleet's similarity posterior to pool with the particle filter
         (:func:`prognose_history`); the particle filter's own predictions are then in
         ``components["particle_filter"]``.
+    rul_pool : float
+        Weight β of the previous pooled prediction in the reported one
+        (:class:`~pcm_phm.prognosis.smoothing.TemporalPool`: the exponentially weighted pool of
+        the history's predictions so far, each conditioned on the unit running at t); 0 reports
+        each prediction as it is. The particle filter's own rows are not pooled.
 
     Every default above was chosen on the development testing database (the study's
     ``test-db``, or one of its design and size), on the feature-selection database, or from the
@@ -646,6 +657,8 @@ def prognose_database(
         )
     if start not in ("install", "detection"):
         raise InputError("start", start, "'install' or 'detection'")
+    if not is_number(rul_pool) or not 0.0 <= rul_pool < 1.0:
+        raise InputError("rul_pool", rul_pool, "a weight in [0, 1)")
     if not (prediction_dt_fh > 0 and horizon_fh > prediction_dt_fh):
         raise InputError(
             "prediction_dt_fh/horizon_fh", (prediction_dt_fh, horizon_fh), "0 < dt < horizon"
@@ -665,7 +678,7 @@ def prognose_database(
         feature, (hz.lo, hz.hi), int(n_particles), int(seed), resampler, ess_threshold, method,
         float(prediction_dt_fh), float(horizon_fh), start, bool(tune_noise), bool(estimate_noise),
         alpha, lam, beta, alpha_ph, threshold, int(seed if ci_seed is None else ci_seed),
-        (float(critical_spread[0]), float(critical_spread[1])),
+        (float(critical_spread[0]), float(critical_spread[1])), float(rul_pool),
     )  # fmt: skip
 
     faulty = test_features.loc[~test_features["healthy"].astype(bool)]

@@ -1,0 +1,72 @@
+"""TemporalPool: the exponentially weighted, causal pool of successive RUL predictions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pcm_phm.errors import InputError
+from pcm_phm.prognosis.rul import RULDistribution
+from pcm_phm.prognosis.smoothing import TemporalPool, compress
+
+
+def _normal(t: float, toe_mean: float, sd: float = 10.0, n: int = 4000, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    return RULDistribution(t, rng.normal(toe_mean, sd, n), np.full(n, 1.0 / n))
+
+
+def test_beta_zero_returns_each_prediction_itself() -> None:
+    d = _normal(0.0, 500.0)
+    assert TemporalPool(0.0).update(d) is d
+
+
+def test_the_pool_is_the_weighted_mixture_of_the_new_and_the_surviving_old() -> None:
+    pool = TemporalPool(0.5, n_keep=8000)
+    pool.update(_normal(0.0, 500.0, seed=1))
+    pooled = pool.update(_normal(10.0, 700.0, seed=2))
+    # half the mass near ToE 500, half near 700: the median between the two modes
+    assert pooled.prob_in(500.0 - 10.0 - 40.0, 500.0 - 10.0 + 40.0) == pytest.approx(0.5, abs=0.01)
+    assert 500.0 - 10.0 + 20.0 < pooled.median < 700.0 - 10.0 - 20.0
+    # a third prediction: weights 0.5 (new), 0.25, 0.25 (older ones)
+    third = pool.update(_normal(20.0, 900.0, seed=3))
+    assert third.prob_in(900.0 - 20.0 - 40.0, 900.0 - 20.0 + 40.0) == pytest.approx(0.5, abs=0.01)
+    assert third.prob_in(500.0 - 20.0 - 40.0, 500.0 - 20.0 + 40.0) == pytest.approx(0.25, abs=0.01)
+
+
+def test_failures_before_now_are_ruled_out_of_the_old_predictions() -> None:
+    pool = TemporalPool(0.5)
+    old = RULDistribution(0.0, np.array([5.0, 50.0]), np.array([0.5, 0.5]))
+    pool.update(old)
+    new = RULDistribution(10.0, np.array([100.0]), np.array([1.0]))
+    pooled = pool.update(new)
+    # the unit runs at t = 10: the old mass at ToE 5 is gone, its mass at 50 takes all of beta
+    assert pooled.prob_in(0.0, 1.0) == 0.0
+    assert pooled.prob_in(39.0, 41.0) == pytest.approx(0.5)  # RUL 40 = ToE 50 - 10
+    assert pooled.prob_in(89.0, 91.0) == pytest.approx(0.5)
+
+
+def test_a_jump_of_the_prediction_moves_the_pooled_median_by_less() -> None:
+    pool, raw = TemporalPool(0.5), []
+    for k, mean in enumerate((1000.0, 1000.0, 1000.0, 3000.0)):  # the last one jumps
+        d = _normal(25.0 * k, mean, seed=k)
+        raw.append(d.median)
+        out = pool.update(d)
+    assert abs(out.median - raw[2]) < 0.9 * abs(raw[3] - raw[2])
+
+
+def test_compress_keeps_the_quantiles_and_censored_mass() -> None:
+    toe = np.concatenate([np.linspace(100.0, 200.0, 9000), np.full(1000, np.inf)])
+    d = RULDistribution(0.0, toe, np.full(toe.size, 1e-4))
+    c = compress(d, 500)
+    assert c.time_of_event.size == 500
+    assert c.censored_fraction == pytest.approx(0.1, abs=2e-3)
+    assert c.median == pytest.approx(d.median, abs=0.5)
+
+
+def test_bad_settings_and_out_of_order_predictions_are_refused() -> None:
+    with pytest.raises(InputError, match="beta"):
+        TemporalPool(1.0)
+    pool = TemporalPool(0.5)
+    pool.update(_normal(10.0, 500.0))
+    with pytest.raises(InputError, match="t_prediction"):
+        pool.update(_normal(5.0, 500.0))
