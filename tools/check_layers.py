@@ -29,6 +29,7 @@ LAYERS: tuple[str, ...] = (
     "_version",  # the package version (the root and every layer read it here)
     "errors",  # InputError
     "reprs",  # short representations of result objects
+    "registry",  # named registries (detectors, features, models, sensors) and plug-in loading
     "io",  # atomic writes
     "parallel",  # process pools
     "physics",  # fluid and component laws, network, integrator

@@ -1,4 +1,4 @@
-"""Fault detectors, selectable by name from :data:`DETECTORS` (seed §6, DESIGN §7).
+"""Fault detectors, selectable by name from the registry :data:`DETECTORS` (seed §6, DESIGN §7).
 
 Each detector compares one history's feature values ``x_1..x_n`` (time order, rising with
 occlusion) with a healthy :class:`~pcm_phm.detection.baseline.Baseline` and returns, per record,
@@ -21,10 +21,17 @@ quantile ``x_90``::
 ``D+ = max_m (F_0(x_(m)) - (m-1)/N)``; asymptotic p-value ``p = exp(-2 n_e D+^2)`` with
 ``n_e = N n_0 / (N + n_0)``; ``c_i = min(1, ln p_i / ln alpha)`` (1 at the significance level,
 like ``S/h`` of the CUSUM), ``fault_i = (i >= N) and p_i <= alpha``.
+
+A detector joins the registry with :func:`register_detector` (from any module: a plug-in,
+:mod:`pcm_phm.registry`); its :class:`DetectorSpec` says, besides the function and its defaults,
+what the streaming detector keeps (``memory``), which :class:`~pcm_phm.records.AssessConfig`
+fields the online monitor passes to it (``monitor_options``), its decision threshold on the
+feature (``threshold``) and how its options are checked (``check``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -34,18 +41,54 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from pcm_phm.detection.baseline import Baseline
 from pcm_phm.errors import InputError
+from pcm_phm.registry import Registry
 
 DetectorFn = Callable[[np.ndarray, Baseline, Mapping[str, Any]], tuple[np.ndarray, np.ndarray]]
+Options = Mapping[str, Any]
 
 
 @dataclass(frozen=True)
 class DetectorSpec:
-    """A named detector: its function and default options (documented in :attr:`doc`)."""
+    """A named detector: its function, default options and what the online paths need of it.
+
+    Attributes
+    ----------
+    name : str
+        Registry name.
+    fn : callable
+        ``fn(x, baseline, options) -> (confidence, fault)``: one history's values in time order
+        (rising with the fault), the healthy :class:`~pcm_phm.detection.baseline.Baseline`, the
+        resolved options; two arrays of ``x``'s length, the output for value i from values up
+        to i only.
+    defaults : mapping
+        The detector's own options and their defaults (the common ``persistence``, ``latch``,
+        ``reference_records`` are added to every detector).
+    doc : mapping
+        Option → one line with its unit.
+    memory : callable, optional
+        ``memory(options) -> int | None``: the trailing values besides the current one the
+        output depends on (:class:`~pcm_phm.detection.streaming.StreamingDetector` keeps only
+        those; :func:`trailing_window` for a running window of ``options["window"]``); None
+        (default) keeps the whole prefix, always correct.
+    monitor_options : mapping
+        Option → the :class:`~pcm_phm.records.AssessConfig` field the online monitor passes as
+        that option (e.g. ``{"window": "window"}``); the other options keep their defaults.
+    threshold : callable, optional
+        ``threshold(baseline, options) -> float``: the value of the feature above which a record
+        counts against the unit (the monitor's ``threshold_pa``; NaN without one).
+    check : callable, optional
+        ``check(options)``: raise :class:`~pcm_phm.errors.InputError` naming the option for a
+        bad value (after the common checks of :func:`resolve_options`).
+    """
 
     name: str
     fn: DetectorFn
     defaults: Mapping[str, Any] = field(default_factory=dict)
     doc: Mapping[str, str] = field(default_factory=dict)
+    memory: Callable[[Options], int | None] | None = None
+    monitor_options: Mapping[str, str] = field(default_factory=dict)
+    threshold: Callable[[Baseline, Options], float] | None = None
+    check: Callable[[Options], None] | None = None
 
 
 # Options every detector accepts (alarm logic). Defaults chosen on development testing DBs and
@@ -126,11 +169,59 @@ def ks(
 SEED_NINETY_NINETY: dict[str, Any] = {"window": 10, "persistence": 1, "reference_records": 0}
 """Options that give the seed's 90/90 rule unchanged (no recentring, no persistence, N = 10)."""
 
+
+def trailing_window(options: Options) -> int:
+    """The memory of a running window of ``options["window"]`` records: ``window - 1``
+    (:attr:`DetectorSpec.memory` of ``ninety_ninety`` and ``ks``)."""
+    return int(options["window"]) - 1
+
+
+def _quantile_threshold(baseline: Baseline, options: Options) -> float:
+    """The 90/90 rule's threshold: the baseline's ``baseline_quantile`` quantile."""
+    return float(baseline.quantile(float(options["baseline_quantile"])))
+
+
+def _check_ninety_ninety(options: Options) -> None:
+    for key in ("baseline_quantile", "fraction"):
+        if not 0.0 < float(options[key]) <= 1.0:
+            raise InputError(key, options[key], "a fraction in (0, 1]")
+
+
+def _check_cusum(options: Options) -> None:
+    if float(options["h"]) <= 0.0:
+        raise InputError("h", options["h"], "a positive threshold")
+
+
+def _check_ks(options: Options) -> None:
+    if not 0.0 < float(options["alpha"]) < 1.0:
+        raise InputError("alpha", options["alpha"], "a probability in (0, 1)")
+
+
+DETECTORS: Registry[DetectorSpec] = Registry("detector", "detectors")
+"""The detectors by name (:func:`register_detector`; :func:`get_detector` checks a name)."""
+
+
+def register_detector(name: str, spec: DetectorSpec) -> DetectorSpec:
+    """Add the detector ``spec`` as ``name`` (replacing a detector of that name) and return it.
+
+    From then on every path takes the name in this process: ``run_detection``,
+    ``StreamingDetector`` and the :class:`~pcm_phm.records.Monitor`, the
+    :class:`~pcm_phm.pipeline.Pipeline`, ``pcm_phm.detect``/``prognose``, the study's
+    ``[detection] detector``; a fresh ``pcm-phm`` process takes it once the module that registers
+    it is a plug-in (:func:`pcm_phm.registry.load_plugins`)."""
+    if not isinstance(spec, DetectorSpec):
+        raise InputError("spec", spec, "a DetectorSpec")
+    if spec.name != name:
+        spec = dataclasses.replace(spec, name=name)
+    return DETECTORS.register(name, spec)
+
+
 # Where each default comes from: the 0.9 quantile and 0.9 fraction are the seed paper's rule;
 # window, k, h and alpha were chosen on development testing DBs (trade-offs in
 # pcm_phm.detection.run), never on the evaluation fleet.
-DETECTORS: dict[str, DetectorSpec] = {
-    "ninety_ninety": DetectorSpec(
+register_detector(
+    "ninety_ninety",
+    DetectorSpec(
         "ninety_ninety",
         ninety_ninety,
         {"window": 4, "baseline_quantile": 0.9, "fraction": 0.9},
@@ -139,8 +230,15 @@ DETECTORS: dict[str, DetectorSpec] = {
             "baseline_quantile": "baseline quantile the records must exceed [-] (0.9)",
             "fraction": "share of the running distribution above it to declare a fault [-] (0.9)",
         },
+        memory=trailing_window,
+        monitor_options={"window": "window", "baseline_quantile": "quantile", "fraction": "fraction"},
+        threshold=_quantile_threshold,
+        check=_check_ninety_ninety,
     ),
-    "cusum": DetectorSpec(
+)
+register_detector(
+    "cusum",
+    DetectorSpec(
         "cusum",
         cusum,
         {"k": 1.0, "h": 2.0},
@@ -148,8 +246,12 @@ DETECTORS: dict[str, DetectorSpec] = {
             "k": "allowance, in baseline standard deviations [-]",
             "h": "decision threshold on the CUSUM statistic [-]",
         },
+        check=_check_cusum,
     ),
-    "ks": DetectorSpec(
+)
+register_detector(
+    "ks",
+    DetectorSpec(
         "ks",
         ks,
         {"window": 6, "alpha": 1e-3},
@@ -157,19 +259,22 @@ DETECTORS: dict[str, DetectorSpec] = {
             "window": "records in the running distribution N [-]",
             "alpha": "significance level of the one-sided KS test [-]",
         },
+        memory=trailing_window,
+        monitor_options={"window": "window"},
+        check=_check_ks,
     ),
-}
+)
 
 
 def get_detector(name: str) -> DetectorSpec:
-    """The detector ``name``; :class:`InputError` for an unknown name."""
-    if name not in DETECTORS:
-        raise InputError("detector", name, f"one of {sorted(DETECTORS)}")
-    return DETECTORS[name]
+    """The detector ``name``; :class:`InputError` (``detector``) for an unknown name, with the
+    registered names and a near miss."""
+    return DETECTORS.resolve(name)
 
 
 def resolve_options(spec: DetectorSpec, options: Mapping[str, Any]) -> dict[str, Any]:
-    """Defaults of ``spec`` and the common alarm options, updated by ``options`` (validated)."""
+    """Defaults of ``spec`` and the common alarm options, updated by ``options`` (validated:
+    the common integer options here, the detector's own by its :attr:`DetectorSpec.check`)."""
     allowed = {**COMMON_DEFAULTS, **spec.defaults}
     unknown = sorted(set(options) - set(allowed))
     if unknown:
@@ -184,13 +289,8 @@ def resolve_options(spec: DetectorSpec, options: Mapping[str, Any]) -> dict[str,
             )
         if key in merged and (int(merged[key]) != merged[key] or int(merged[key]) < low):
             raise InputError(key, merged[key], f"an integer >= {low}")
-    for key in ("baseline_quantile", "fraction"):
-        if key in merged and not 0.0 < float(merged[key]) <= 1.0:
-            raise InputError(key, merged[key], "a fraction in (0, 1]")
-    if "alpha" in merged and not 0.0 < float(merged["alpha"]) < 1.0:
-        raise InputError("alpha", merged["alpha"], "a probability in (0, 1)")
-    if "h" in merged and float(merged["h"]) <= 0.0:
-        raise InputError("h", merged["h"], "a positive threshold")
+    if spec.check is not None:
+        spec.check(merged)
     return merged
 
 

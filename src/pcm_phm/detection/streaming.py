@@ -3,8 +3,10 @@
 :class:`StreamingDetector` runs the *same* registry function (``DETECTORS[name].fn``) and the
 same alarm logic (:func:`~pcm_phm.detection.detectors.alarm_flags`) as the batch path
 (:func:`~pcm_phm.detection.run.detect_history`), on a buffer of the trailing values the outputs
-depend on: ``window - 1`` values for the windowed detectors (``ninety_ninety``, ``ks``), the
-whole prefix for ``cusum`` (its statistic is a recursion over all values). Feeding a sequence in
+depend on, as the detector's :attr:`~pcm_phm.detection.detectors.DetectorSpec.memory` says:
+``window - 1`` values for the windowed detectors (``ninety_ninety``, ``ks``), the whole prefix
+for ``cusum`` (its statistic is a recursion over all values) and for a detector that declares
+no memory. Feeding a sequence in
 chunks of any size gives exactly the batch result (a property the tests check), and the output
 for value i depends on values up to i only.
 
@@ -29,10 +31,10 @@ BoolArray = NDArray[np.bool_]
 
 
 def detector_memory(name: str, options: Mapping[str, Any]) -> int | None:
-    """Trailing values (besides the current one) a detector's output depends on; None = all."""
-    if name in ("ninety_ninety", "ks"):
-        return int(options["window"]) - 1
-    return None
+    """Trailing values (besides the current one) a detector's output depends on; None = all
+    (the registered spec's :attr:`~pcm_phm.detection.detectors.DetectorSpec.memory`)."""
+    memory = get_detector(name).memory
+    return None if memory is None else memory(options)
 
 
 class StreamingDetector:

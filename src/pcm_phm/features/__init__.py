@@ -7,7 +7,13 @@
 * :mod:`~pcm_phm.features.synthetic` -- small synthetic databases in the documented schema.
 """
 
-from pcm_phm.features.definitions import FEATURES, FeatureSpec, get_feature, register_feature
+from pcm_phm.features.definitions import (
+    FEATURES,
+    FeatureSpec,
+    feature_sensors,
+    get_feature,
+    register_feature,
+)
 from pcm_phm.features.model import FeatureModel, compute_features, healthy_records, with_features
 
 __all__ = [
@@ -15,6 +21,7 @@ __all__ = [
     "FeatureModel",
     "FeatureSpec",
     "compute_features",
+    "feature_sensors",
     "get_feature",
     "healthy_records",
     "register_feature",

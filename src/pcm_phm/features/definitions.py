@@ -54,6 +54,8 @@ import numpy as np
 import pandas as pd
 
 from pcm_phm.errors import InputError
+from pcm_phm.physics.sensor_registry import get_sensor, sensors_of_columns
+from pcm_phm.registry import Registry
 
 FloatArray = np.ndarray
 Params = dict[str, float]
@@ -97,6 +99,10 @@ class FeatureSpec:
         Free labels (none of the registered features uses them).
     fit_columns : tuple of str
         Extra columns needed only to fit it (e.g. a truth column for a calibration).
+    sensors : tuple of str, optional
+        The sensors it reads (names of :data:`pcm_phm.physics.sensor_registry.SENSORS`), which
+        sensor validation must trust before it is used (:mod:`pcm_phm.pcm.diagnosis`). Default:
+        the sensors that feed ``columns`` (:func:`feature_sensors`).
     """
 
     name: str
@@ -109,6 +115,7 @@ class FeatureSpec:
     uses_truth: bool = False
     tags: tuple[str, ...] = field(default_factory=tuple)
     fit_columns: tuple[str, ...] = ()
+    sensors: tuple[str, ...] | None = None
 
 
 def _k_feature(flow_col: str) -> tuple[Callable[..., Params], Callable[..., FloatArray]]:
@@ -203,20 +210,41 @@ def _corrected(df: pd.DataFrame, mu_th: FloatArray, params: Mapping[str, float])
         )
 
 
-FEATURES: dict[str, FeatureSpec] = {}
+FEATURES: Registry[FeatureSpec] = Registry("feature", "features")
+"""The features by name (:func:`register_feature`; :func:`get_feature` checks a name)."""
 
 
 def register_feature(spec: FeatureSpec) -> FeatureSpec:
-    """Add ``spec`` to the registry (replacing a feature of the same name) and return it."""
-    FEATURES[spec.name] = spec
-    return spec
+    """Add ``spec`` to the registry (replacing a feature of the same name) and return it.
+
+    ``FeatureModel.fit`` then fits it, and every path takes its name in this process (ranking,
+    detection, prognosis, the study's ``[study] features``, sensor validation through its
+    :attr:`FeatureSpec.sensors`); a fresh ``pcm-phm`` process once the module that registers it
+    is a plug-in (:func:`pcm_phm.registry.load_plugins`)."""
+    if not isinstance(spec, FeatureSpec):
+        raise InputError("spec", spec, "a FeatureSpec")
+    if spec.sensors is not None:
+        for sensor in spec.sensors:
+            get_sensor(sensor)
+    return FEATURES.register(spec.name, spec)
 
 
-for _name, _flow, _desc, _truth in (
-    ("F_co", "q_orifice_m3s", "K_co - mu_th Q_co / dP_f (orifice virtual flow sensor)", False),
-    ("F_AS", "q_actuators_lvdt_m3s", "K_AS - mu_th sum(v_i A_i) / dP_f (LVDT speeds)", False),
-    ("F_true_flow", "true_q_hp_filter_m3s", "K - mu_th Q_true / dP_f (ideal flow bound)", True),
-):
+def feature_sensors(name: str) -> tuple[str, ...] | None:
+    """The sensors feature ``name`` reads: its :attr:`FeatureSpec.sensors`, else those that feed
+    its ``columns`` (:func:`~pcm_phm.physics.sensor_registry.sensors_of_columns`); None when it
+    reads a column no sensor feeds (a simulation truth)."""
+    spec = get_feature(name)
+    return spec.sensors if spec.sensors is not None else sensors_of_columns(spec.columns)
+
+
+for _name, _flow, _desc, _truth, _sensors in (
+    ("F_co", "q_orifice_m3s", "K_co - mu_th Q_co / dP_f (orifice virtual flow sensor)", False,
+     ("dp_hp_filter", "dp_orifice", "oil_temperature")),
+    ("F_AS", "q_actuators_lvdt_m3s", "K_AS - mu_th sum(v_i A_i) / dP_f (LVDT speeds)", False,
+     ("dp_hp_filter", "lvdt", "oil_temperature")),
+    ("F_true_flow", "true_q_hp_filter_m3s", "K - mu_th Q_true / dP_f (ideal flow bound)", True,
+     None),
+):  # fmt: skip
     _fit, _eval = _k_feature(_flow)
     register_feature(
         FeatureSpec(
@@ -227,6 +255,7 @@ for _name, _flow, _desc, _truth in (
             _fit,
             _eval,
             uses_truth=_truth,
+            sensors=_sensors,
         )
     )
 
@@ -239,9 +268,14 @@ register_feature(
         _fit_as_leak,
         _as_leak,
         fit_columns=LEAK_FIT_COLUMNS,
+        sensors=("dp_hp_filter", "lvdt", "oil_temperature", "supply_pressure"),
     )
 )
-register_feature(FeatureSpec("dp_raw", "dP_f", "Pa", ("dp_hp_filter_pa",), _no_fit, _dp_raw))
+register_feature(
+    FeatureSpec(
+        "dp_raw", "dP_f", "Pa", ("dp_hp_filter_pa",), _no_fit, _dp_raw, sensors=("dp_hp_filter",)
+    )
+)
 register_feature(
     FeatureSpec(
         "dp_over_q",
@@ -250,6 +284,7 @@ register_feature(
         ("dp_hp_filter_pa", "q_orifice_m3s"),
         _no_fit,
         _dp_over_q,
+        sensors=("dp_hp_filter", "dp_orifice"),
     )
 )
 register_feature(
@@ -260,6 +295,7 @@ register_feature(
         ("dp_hp_filter_pa", "t_oil_c", "q_orifice_m3s"),
         _no_fit,
         _resistance,
+        sensors=("dp_hp_filter", "dp_orifice", "oil_temperature"),
     )
 )
 register_feature(
@@ -270,12 +306,12 @@ register_feature(
         ("dp_hp_filter_pa", "t_oil_c", "q_orifice_m3s"),
         _fit_corrected,
         _corrected,
+        sensors=("dp_hp_filter", "dp_orifice", "oil_temperature"),
     )
 )
 
 
 def get_feature(name: str) -> FeatureSpec:
-    """The registered feature ``name``; :class:`InputError` for an unknown name."""
-    if name not in FEATURES:
-        raise InputError("feature", name, f"one of {sorted(FEATURES)}")
-    return FEATURES[name]
+    """The registered feature ``name``; :class:`InputError` (``feature``) for an unknown name,
+    with the registered names and a near miss."""
+    return FEATURES.resolve(name)

@@ -5,25 +5,40 @@ feature without clogging (the diagnosis: :mod:`pcm_phm.pcm.diagnosis`).
 
 from __future__ import annotations
 
-from pcm_phm.errors import InputError
+from collections.abc import Mapping
 
-FEATURE_SENSORS = {
-    "F_co": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
-    "F_AS": ("dp_hp_filter", "lvdt", "oil_temperature"),
-    "F_AS_leak": ("dp_hp_filter", "lvdt", "oil_temperature", "supply_pressure"),
-    "dp_raw": ("dp_hp_filter",),
-    "dp_over_q": ("dp_hp_filter", "dp_orifice"),
-    "resistance_co": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
-    "dp_corrected": ("dp_hp_filter", "dp_orifice", "oil_temperature"),
-}
-"""Feature -> the sensors it reads (:mod:`pcm_phm.features.definitions`)."""
-CONFUSERS = {
-    f: frozenset(
+from pcm_phm.errors import InputError
+from pcm_phm.features.definitions import FEATURES, feature_sensors
+from pcm_phm.physics.faults import FAULT_KINDS
+from pcm_phm.registry import RegistryView
+
+
+def _feature_sensors() -> dict[str, tuple[str, ...]]:
+    out = {}
+    for name in FEATURES:
+        sensors = feature_sensors(name)
+        if sensors is not None:
+            out[name] = sensors
+    return out
+
+
+FEATURE_SENSORS: Mapping[str, tuple[str, ...]] = RegistryView(_feature_sensors)
+"""Feature -> the sensors it reads: every registered feature that reads sensors only
+(:func:`pcm_phm.features.feature_sensors`; a feature of a simulation truth has no entry)."""
+
+
+def confusers(sensors: tuple[str, ...]) -> frozenset[str]:
+    """The components whose faults move a feature of ``sensors`` without clogging: its sensors
+    and, with the LVDTs, the leaks that add unmeasured flow and the pump."""
+    return frozenset(
         {f"sensor:{s}" for s in sensors}
         | ({"actuator", "relief_valve", "pump"} if "lvdt" in sensors else set())
     )
-    for f, sensors in FEATURE_SENSORS.items()
-}
+
+
+CONFUSERS: Mapping[str, frozenset[str]] = RegistryView(
+    lambda: {f: confusers(sensors) for f, sensors in _feature_sensors().items()}
+)
 """Feature -> the components whose faults move it without clogging: its sensors and, for the
 LVDT-flow features, the leaks that add unmeasured flow and the pump (the fault study's false-alarm
 matrix: F_AS alarms under servovalve and relief-seat leaks and a compensator drift)."""
@@ -47,8 +62,6 @@ def component_of(fault: str, clogging: bool = False) -> str:
     ``"none"``): ``"filter"`` for a clogging history without another fault, ``"healthy"`` for
     neither, ``"sensor:<place>"`` (all LVDTs are ``"sensor:lvdt"``), else the kind's component
     (:data:`pcm_phm.physics.faults.FAULT_KINDS`)."""
-    from pcm_phm.physics.faults import FAULT_KINDS
-
     if fault == "none":
         return "filter" if clogging else "healthy"
     kind, _, rest = fault.partition(":")

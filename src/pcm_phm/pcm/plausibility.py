@@ -4,52 +4,48 @@ range or stuck (:func:`implausible_records`; used by :class:`pcm_phm.pcm.diagnos
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 import pandas as pd
+
+from pcm_phm.physics.params import default_params
+from pcm_phm.physics.sensor_registry import SENSORS
+from pcm_phm.registry import RegistryView
 
 STUCK_RECORDS = 4
 """A sensor reading repeated exactly over this many records is stuck (2 snapshots: the window
 mean of a live sensor with its noise never repeats to the last digit)."""
-SENSOR_COLUMNS = {
-    "dp_hp_filter": ("dp_hp_filter_pa",),
-    "dp_orifice": ("dp_orifice_pa", "q_orifice_m3s"),
-    "oil_temperature": ("t_oil_c",),
-    "supply_pressure": ("p_supply_pa",),
-    "lvdt": ("q_actuators_lvdt_m3s",),
-}
-"""Sensor -> the record columns it feeds (the LVDTs reach the records through their flow)."""
-_RANGE_SPEC = {  # record column -> params.toml sensor whose calibrated range bounds it
-    "dp_hp_filter_pa": "dp_hp_filter",
-    "dp_orifice_pa": "dp_orifice",
-    "p_supply_pa": "supply_pressure",
-    "t_oil_c": "oil_temperature",
-}
+SENSOR_COLUMNS: Mapping[str, tuple[str, ...]] = RegistryView(
+    lambda: {s.name: s.record_columns for s in SENSORS.values() if s.record_columns}
+)
+"""Sensor -> the record columns it feeds (the LVDTs reach the records through their flow): the
+sensor registry's :attr:`~pcm_phm.physics.sensor_registry.SensorInfo.record_columns`."""
 
 
 def implausible_records(records: pd.DataFrame) -> dict[str, np.ndarray]:
     """Sensor -> mask of the records where its reading is missing (NaN), outside the sensor's
-    calibrated range (``params.toml`` [sensors]) or stuck (the same value over
+    calibrated range (``params.toml`` [sensors]; the registry's ``range_columns``) or stuck (the same value over
     :data:`STUCK_RECORDS` consecutive records of a history)."""
-    from pcm_phm.physics.faults import sensor_spec
-    from pcm_phm.physics.params import default_params
-
     params = default_params()
     hist = records["history_id"].to_numpy()
     order = np.lexsort((records["time_fh"].to_numpy(float), hist))
     back = np.argsort(order)
     out = {}
-    for sensor, cols in SENSOR_COLUMNS.items():
+    for sensor in SENSORS.values():
+        if not sensor.record_columns:
+            continue
+        spec = sensor.specification(params)
         bad = np.zeros(len(records), dtype=bool)
-        for col in cols:
+        for col in sensor.record_columns:
             if col not in records.columns:
                 continue
             v = records[col].to_numpy(float)
             bad |= ~np.isfinite(v)
-            if col in _RANGE_SPEC:
-                spec = sensor_spec(params, _RANGE_SPEC[col])
+            if col in sensor.range_columns and spec is not None:
                 bad |= (v < spec.range_lo) | (v > spec.range_hi)
             bad |= _stuck(v[order], hist[order], STUCK_RECORDS)[back]
-        out[sensor] = bad
+        out[sensor.name] = bad
     return out
 
 

@@ -5,7 +5,8 @@
 - the operating-condition covariates of the features (:data:`COVARIATE_TERMS`: sensor readings
   only) and the measurement model fitted on the feature-selection database
   (:func:`fit_measurement_model`);
-- the occlusion model's growth law from the nominal parameter table
+- the degradation model by name (:mod:`pcm_phm.pcm.models`: :func:`register_model`), by default
+  the occlusion model with the nominal parameter table's growth law
   (:func:`physics_clogging_law`) and its priors and noises from ``priors.toml`` with their
   sources (:class:`OcclusionPriors`, :func:`pcm_model`);
 - a testing-database history as measurement times, records and inputs
@@ -26,9 +27,8 @@ from __future__ import annotations
 import math
 import os
 import sys
-import tomllib
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -41,11 +41,19 @@ from pcm_phm.evaluation.scoring import score_prediction, summarise
 from pcm_phm.io import atomic_path, write_json_atomic
 from pcm_phm.parallel import fork_map
 from pcm_phm.pcm.baselines import PopulationModel, indicator
-from pcm_phm.physics.fluid import get_fluid
-from pcm_phm.physics.hp_filter import critical_occlusion
-from pcm_phm.physics.params import default_params
+from pcm_phm.pcm.models import (
+    DEFAULT_MODEL,
+    PRIORS_FILE,
+    ModelFactory,
+    OcclusionFactory,
+    OcclusionPriors,
+    get_model,
+    pcm_model,
+    physics_clogging_law,
+)
 from pcm_phm.prognosis import (
     CovariateAdjustment,
+    DegradationModel,
     HazardZone,
     InnovationNoiseTuner,
     KernelRandom,
@@ -57,7 +65,24 @@ from pcm_phm.prognosis import (
 from pcm_phm.prognosis.run import FilterSettings, run_history
 from pcm_phm.prognosis.tuning import snapshot_noise_fraction
 from pcm_phm.reprs import short_repr
-from pcm_phm.scenarios.debris import DebrisModel, debris_for_occlusion
+
+__all__ = [  # the priors and the occlusion model's construction live in pcm_phm.pcm.models
+    "COVARIATE_TERMS",
+    "EOL_HORIZONS_FH",
+    "PRIORS_FILE",
+    "OcclusionPriors",
+    "PrognosisResult",
+    "PrognosisSettings",
+    "critical_spread",
+    "detection_times",
+    "eol_probability_column",
+    "fit_measurement_model",
+    "history_measurements",
+    "pcm_model",
+    "physics_clogging_law",
+    "prognose_database",
+    "prognose_history",
+]
 
 COVARIATE_TERMS: tuple[tuple[str, str], ...] = (
     ("log", "q_actuators_lvdt_m3s"),
@@ -71,7 +96,6 @@ the filter flow, is missing from Σv_iA_i), the oil temperature [°C] and the su
 (for F_co the turbulent part of the filter law and the orifice's Cd(Re)). Sensor readings only:
 no truth enters the filter. Chosen on the feature-selection database."""
 
-PRIORS_FILE = Path(__file__).with_name("priors.toml")
 TUNER_BOUNDS = (1.0, 10.0)  # the growth-noise std stays in [1, 10] x its prior (inflation only)
 # chosen on the development testing DB (coverage figures in prognose_database's docstring)
 REQUIRED_COLUMNS = ("history_id", "time_fh", "healthy", "degradation", "eol_fh", "rul_fh")
@@ -211,89 +235,6 @@ def critical_spread(manifest: dict[str, Any]) -> tuple[float, float]:
     return 1.0, 0.0
 
 
-def physics_clogging_law(phi_crit: float | None = None) -> tuple[float, float]:
-    """(φ_crit, a) of the blocking-plus-cake clogging law of the nominal HP filter.
-
-    From the nominal parameter table (no history involved): φ_crit the occlusion at which the
-    clean-filter ΔP at rated flow and 40 °C reaches the indicator setting (unless given), and
-    a = σ·χ_b·V_crit, the complete-blocking exponent at the debris volume V_crit that gives
-    φ_crit (:mod:`pcm_phm.scenarios.debris`); the cake term makes up the rest of −ln(1 − φ_crit).
-    """
-    params = default_params()
-    debris = DebrisModel()
-    if phi_crit is None:
-        phi_crit = float(critical_occlusion(params.hp_filter, get_fluid(params.fluid.name)))
-    hp = params.hp_filter
-    a_open0 = hp.layer_open_fraction[0] * hp.frontal_area_m2
-    sigma = 1.5 * debris.shape_factor / (debris.particle_diameter_m * a_open0)
-    v_crit = debris_for_occlusion(float(phi_crit), params, debris)
-    return float(phi_crit), float(sigma * debris.blocking_fraction * v_crit)
-
-
-@dataclass(frozen=True)
-class OcclusionPriors:
-    """Priors and noises of the PCM occlusion model (``priors.toml``, each with its source).
-
-    Field meanings and units: :class:`~pcm_phm.prognosis.OcclusionModel`.
-    """
-
-    growth_shape: str
-    growth_median_per_fh: float
-    growth_gsd: float
-    growth_noise_std: float
-    degradation_noise_std: float
-    d0: float
-    d0_std: float
-    unit_bias_std: float
-    bias_noise_std: float
-    noise_fraction: float
-    offset_bias_std: float
-    sources: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str] = PRIORS_FILE) -> OcclusionPriors:
-        """Read the ``[occlusion]`` table of a priors file; a missing or extra entry is an error."""
-        try:
-            table = tomllib.loads(Path(path).read_text(encoding="utf-8"))["occlusion"]
-        except (OSError, tomllib.TOMLDecodeError, KeyError) as exc:
-            raise InputError(
-                "priors", str(path), f"a TOML file with an [occlusion] table ({exc})"
-            ) from None
-        names = [f.name for f in fields(cls) if f.name != "sources"]
-        unknown = sorted(set(table) - set(names))
-        missing = sorted(set(names) - set(table))
-        if unknown or missing:
-            raise InputError("priors.occlusion", unknown or missing, f"exactly the entries {names}")
-        values: dict[str, Any] = {}
-        sources: dict[str, str] = {}
-        for name in names:
-            entry = table[name]
-            if not isinstance(entry, dict) or "value" not in entry or "source" not in entry:
-                raise InputError(f"priors.occlusion.{name}", entry, "{ value, unit, source }")
-            values[name] = entry["value"]
-            sources[name] = str(entry["source"])
-        return cls(**values, sources=sources)
-
-    def as_model_fields(self) -> dict[str, Any]:
-        """The priors as :class:`~pcm_phm.prognosis.OcclusionModel` keyword arguments."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "sources"}
-
-
-def pcm_model(
-    measurement_model: MeasurementModel,
-    hazard_zone: HazardZone,
-    phi_crit: float | None = None,
-    priors: OcclusionPriors | None = None,
-) -> OcclusionModel:
-    """The PCM degradation model: the nominal filter's growth law (:func:`physics_clogging_law`)
-    with the priors and noises of ``priors`` (default ``priors.toml``)."""
-    phi, a = physics_clogging_law(phi_crit)
-    p = priors if priors is not None else OcclusionPriors.load()
-    return OcclusionModel(
-        measurement_model, hazard_zone, phi_crit=phi, blocking_exponent=a, **p.as_model_fields()
-    )
-
-
 def fit_measurement_model(
     fs_features: pd.DataFrame, feature: str, covariates: bool = True
 ) -> MeasurementModel:
@@ -375,22 +316,37 @@ def _history_rng(seed: int, history_id: int) -> KernelRandom:
 def prognose_history(
     history: pd.DataFrame,
     feature: str,
-    model: OcclusionModel,
+    model: DegradationModel,
     detection_time_fh: float,
     settings: PrognosisSettings,
     keep_distributions: bool = False,
     population: PopulationModel | None = None,
+    *,
+    factory: ModelFactory | None = None,
+    measurement: MeasurementModel | None = None,
 ) -> tuple[
     list[dict[str, Any]], list[dict[str, Any]], dict[float, RULDistribution], list[dict[str, Any]]
 ]:
     """Run the filter on one history; returns prediction rows, track rows, kept distributions
     and the physics filter's own prediction rows.
 
+    ``factory`` (default: the registered ``"occlusion"``, :mod:`pcm_phm.pcm.models`) adapts
+    ``model`` to the history: its start at detection (``settings.start``), its snapshot noise
+    (``settings.estimate_noise``), the field the tuner scales and the state reported as the growth
+    rate. ``measurement``: the feature's measurement model (default ``model.measurement`` of an
+    :class:`~pcm_phm.prognosis.OcclusionModel`).
+
     With a ``population`` model the prediction is the linear pool of the particle filter's RUL
     distribution (weight 1 − w) and the population's similarity posterior given the history's
     records up to the prediction time (weight w, :class:`~pcm_phm.pcm.baselines.PopulationModel`);
     the particle filter's own rows are returned beside (empty without a population)."""
-    mm = model.measurement
+    fac = get_model(DEFAULT_MODEL) if factory is None else factory
+    if measurement is not None:
+        mm = measurement
+    elif isinstance(model, OcclusionModel):
+        mm = model.measurement
+    else:
+        raise InputError("measurement", None, f"the measurement model of {type(model).__name__}")
     hm = history_measurements(history, feature, model.inputs, mm.covariates)
     if hm.times.size == 0:
         return [], [], {}, []
@@ -398,17 +354,18 @@ def prognose_history(
         i0 = min(int(np.searchsorted(hm.times, detection_time_fh)), hm.times.size - 1)
         z0 = mm.adjust(hm.records[i0], hm.inputs[i0])
         d_guess = float(np.clip(mm.invert(np.mean(z0)), 0.0, None))
-        model = model.replace(d0=d_guess, d0_std=max(0.1, 0.5 * d_guess), unit_bias_std=0.0)
+        model = fac.start_at(model, d_guess)
         hm = hm.since(i0)
-    if settings.estimate_noise:
+    prior_noise = fac.noise_fraction(model) if settings.estimate_noise else None
+    if prior_noise is not None:
         # the inputs carry their records' shifts, computed for the whole history at once
         # (history_measurements); each record's adjustment reads its own covariates only, so
         # the estimate below still uses the records up to detection alone
         at_reference = [mm.adjust(z, u) for z, u in zip(hm.records, hm.inputs, strict=True)]
         s_e = snapshot_noise_fraction(
-            mm, hm.times, at_reference, detection_time_fh, default=model.noise_fraction
+            mm, hm.times, at_reference, detection_time_fh, default=prior_noise
         )
-        model = model.replace(noise_fraction=s_e)
+        model = fac.with_noise_fraction(model, s_e)
     eol = hm.eol_fh
     fset = FilterSettings(
         settings.n_particles, settings.resampler, settings.ess_threshold, settings.method,
@@ -417,8 +374,8 @@ def prognose_history(
     keep_every = 10 if keep_distributions else 0
     fset = FilterSettings(**{**fset.__dict__, "save_every": keep_every})
     tuner = (
-        InnovationNoiseTuner("growth_noise_std", bounds=TUNER_BOUNDS)
-        if settings.tune_noise
+        InnovationNoiseTuner(fac.tuned_field, bounds=TUNER_BOUNDS)
+        if settings.tune_noise and fac.tuned_field is not None
         else None
     )
 
@@ -439,7 +396,8 @@ def prognose_history(
         rng=_history_rng(settings.seed, hm.history_id), predict=scored, tuner=tuner,
     )  # fmt: skip
     for step, z, dtrue in zip(steps, hm.records, hm.degradation_true, strict=True):
-        t, est = step.time, step.estimate
+        t = step.time
+        growth, growth_std = fac.rate(step.estimate)
         tracks.append(
             {
                 "history_id": hm.history_id,
@@ -448,10 +406,8 @@ def prognose_history(
                 "degradation_true": float(dtrue),
                 "degradation_est": step.degradation_mean,
                 "degradation_std": step.degradation_std,
-                "growth_est_per_fh": float(est.mean[1]),
-                "growth_noise_std": float(step.model.growth_noise_std)  # type: ignore[attr-defined]
-                if isinstance(step.model, OcclusionModel)
-                else math.nan,
+                "growth_est_per_fh": growth,
+                "growth_noise_std": fac.tuned_value(step.model),
             }
         )
         if sim is not None:  # the similarity posterior sees the records up to t only
@@ -466,8 +422,8 @@ def prognose_history(
             "degradation_true": float(dtrue),
             "degradation_est": step.degradation_mean,
             "degradation_std": step.degradation_std,
-            "growth_est_per_fh": float(est.mean[1]),
-            "growth_std_per_fh": float(est.std[1]),
+            "growth_est_per_fh": growth,
+            "growth_std_per_fh": growth_std,
         }
         if sim is not None and population is not None:
             physics.append(_prediction_row(dist, hm.history_id, t, r_true, eol,
@@ -540,6 +496,7 @@ def prognose_database(
     n_particles: int = 1000,  # study config [prognosis] particles
     seed: int = 0,
     model: OcclusionModel | None = None,  # default pcm_model: priors.toml gives each source
+    factory: str | ModelFactory = DEFAULT_MODEL,  # the occlusion model (pcm_phm.pcm.models)
     resampler: str = "systematic",  # standard SIR choice (Douc & Cappé 2005), not tuned
     ess_threshold: float | None = None,  # resample every step (plain SIR), not tuned
     method: str = "first_passage",  # study config [prognosis] method
@@ -595,8 +552,14 @@ def prognose_database(
         Critical occlusion of the fleet [-] (the testing manifest's ``phi_crit``); default from the
         nominal filter model (:func:`physics_clogging_law`).
     model : OcclusionModel, optional
-        Template for the degradation model (priors, noises, growth shape); its measurement model
+        Template for the occlusion model (priors, noises, growth shape); its measurement model
         and hazard zone are replaced by the arguments. Default :func:`pcm_model`.
+    factory : str or ModelFactory
+        The degradation model: a name registered with :func:`~pcm_phm.pcm.models.register_model`
+        (default ``"occlusion"``, the PCM's :class:`~pcm_phm.prognosis.OcclusionModel`) or a
+        :class:`~pcm_phm.pcm.models.ModelFactory`; it builds the model from
+        ``measurement_model``, the hazard zone and ``phi_crit`` and adapts it to each history.
+        A ``model`` template goes with the occlusion model only.
     method : str
         ``"first_passage"`` (default) or ``"orchard"``.
     prediction_dt_fh, horizon_fh : float
@@ -659,8 +622,12 @@ def prognose_database(
         mean, sd = (float(v) for v in critical_spread)
         half = math.sqrt(3.0) * sd  # a uniform threshold with the units' mean and std
         hz = HazardZone(mean - half, mean + half) if sd > 0 else HazardZone(hz.centre, hz.centre)
-    template = model if model is not None else pcm_model(measurement_model, hz, phi_crit)
-    occl = template.replace(measurement=measurement_model, hazard_zone=hz)
+    fac = get_model(factory)
+    if model is not None:
+        if not isinstance(fac, OcclusionFactory):
+            raise InputError("model", type(model).__name__, "no template with another factory")
+        fac = OcclusionFactory(fac.priors, template=model)
+    occl = fac.build(measurement_model, hz, phi_crit)
     settings = PrognosisSettings(
         feature, (hz.lo, hz.hi), int(n_particles), int(seed), resampler, ess_threshold, method,
         float(prediction_dt_fh), float(horizon_fh), start, bool(tune_noise), bool(estimate_noise),
@@ -704,8 +671,9 @@ def prognose_database(
     def one(item: tuple[int, tuple[pd.DataFrame, float]]) -> Any:
         i, (hist, t_det) = item  # the first ones keep their distributions (costly to save)
         return prognose_history(
-            hist, feature, occl, t_det, settings, i < keep_distributions, population
-        )
+            hist, feature, occl, t_det, settings, i < keep_distributions, population,
+            factory=fac, measurement=measurement_model,
+        )  # fmt: skip
 
     # in ``workers`` processes; each history draws from its own seed (seed, history id), so the
     # results do not depend on ``workers``
@@ -715,8 +683,9 @@ def prognose_database(
         bar.update(1)
         if i >= keep_distributions and n_kept < keep_distributions:  # an earlier one had none:
             p, tr, dists, ph = prognose_history(  # this one keeps its own, as the serial loop did
-                hist, feature, occl, t_det, settings, True, population
-            )
+                hist, feature, occl, t_det, settings, True, population, factory=fac,
+                measurement=measurement_model,
+            )  # fmt: skip
         pred_rows += p
         physics_rows += ph
         track_rows += tr

@@ -53,6 +53,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from pcm_phm.detection.baseline import Baseline
+from pcm_phm.detection.detectors import get_detector
 from pcm_phm.detection.streaming import StreamingDetector
 from pcm_phm.errors import InputError, is_integer, is_number
 from pcm_phm.prognosis.baselines import SimilarityFilter
@@ -177,12 +178,12 @@ class AssessConfig:
             raise InputError("population_weight", pw, "a weight in [0, 1]")
 
     def detector_options(self) -> dict[str, Any]:
-        """Options of the registry detector (the 90/90 rule's names)."""
+        """Options of the registry detector: ``persistence``, no recentring, and the fields its
+        spec maps (:attr:`~pcm_phm.detection.detectors.DetectorSpec.monitor_options`: the 90/90
+        rule's ``window``, ``quantile``, ``fraction``)."""
         opts: dict[str, Any] = {"persistence": self.persistence, "reference_records": 0}
-        if self.detector in ("ninety_ninety", "ks"):
-            opts["window"] = self.window
-        if self.detector == "ninety_ninety":
-            opts.update(baseline_quantile=self.quantile, fraction=self.fraction)
+        for option, name in get_detector(self.detector).monitor_options.items():
+            opts[option] = getattr(self, name)
         return opts
 
 
@@ -415,8 +416,9 @@ class Monitor:
         self._baseline = Baseline.from_samples("dp_pa", values)
         cfg = self.config
         self._detector = StreamingDetector(self._baseline, cfg.detector, **cfg.detector_options())
+        threshold = self._detector.spec.threshold
         self.threshold_pa = (
-            self._baseline.quantile(cfg.quantile) if cfg.detector == "ninety_ninety" else math.nan
+            math.nan if threshold is None else threshold(self._baseline, self._detector.options)
         )
         if in_run:  # the baseline blocks enter the running window but cannot raise the alarm
             self._detector.update(values, allow=np.zeros(values.size, dtype=bool))

@@ -2,9 +2,11 @@
 
 The study (:mod:`pcm_phm.study`, on the development and the evaluation fleet) and the
 ``pcm-phm prognose`` command (:func:`pcm_phm.api.prognose`) run the same :class:`Pipeline`:
-its named steps (:data:`Pipeline.STEPS`) are fitted on the feature-selection database only and
-then applied, unchanged, to a fleet's feature table; :class:`FleetResult` is the one results
-object (what ``metrics.json`` and the report read: :meth:`FleetResult.summary`).
+its named steps (:attr:`Pipeline.steps`, objects of :mod:`pcm_phm.pipeline.steps` chosen from
+the registries by the :class:`~pcm_phm.pipeline.config.PipelineConfig`) are fitted on the
+feature-selection database only and then applied, unchanged, to a fleet's feature table;
+:class:`FleetResult` is the one results object (what ``metrics.json`` and the report read:
+:meth:`FleetResult.summary`).
 """
 
 from __future__ import annotations
@@ -19,10 +21,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from pcm_phm.detection import get_detector, run_detection
 from pcm_phm.detection.run import DetectionResult
-from pcm_phm.errors import InputError, is_integer, is_number
+from pcm_phm.errors import InputError
+from pcm_phm.features.model import FeatureModel, with_features
 from pcm_phm.io import atomic_path, write_json_atomic
+from pcm_phm.pipeline.config import PipelineConfig
+from pcm_phm.pipeline.steps import DetectionStep, MeasurementStep, PrognosisStep
 from pcm_phm.reprs import short_repr
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -30,93 +34,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.pcm.diagnosis import Diagnoser
     from pcm_phm.pcm.prognosis import PrognosisResult
     from pcm_phm.prognosis import MeasurementModel
-
-PREDICTION_METHODS = ("first_passage", "orchard")
-POPULATION_WEIGHT = 0.25
-"""Default weight of the population (similarity) posterior in the pooled RUL prediction [-].
-Chosen on the development fleet only, each history left out of its own training set
-(``python bench/population_weight.py --dir study-output``): RA at the λ points 0.898 / 0.906 /
-0.893 / 0.886 / 0.884 for F_co and 0.879 / 0.904 / 0.908 / – / 0.887 for F_AS at
-w = 0 / 0.25 / 0.5 / 0.75 / 1; 0.25 has the best mean over the two features (0.905)."""
-THRESHOLDS = ("critical", "zone")
-
-
-@dataclass(frozen=True)
-class PipelineConfig:
-    """Typed settings of the chain; every default chosen on the development testing database.
-
-    Attributes
-    ----------
-    detector : str
-        Detector that starts the prognosis (:data:`pcm_phm.detection.DETECTORS`).
-    particles : int
-        Particles of the filter (≥ 2).
-    seed : int
-        Master seed; each history's stream comes from ``SeedSequence([seed, history_id])``, and
-        the bootstrap intervals of the figures use it too.
-    method : str
-        ``"first_passage"`` or ``"orchard"``.
-    threshold : str
-        ``"critical"`` (d = 1, the scored event) or ``"zone"`` (drawn from the hazard zone).
-    tune_noise : bool
-        Innovation-based inflation of the growth random-walk std.
-    covariates : bool
-        Measurement model with the operating-condition covariates (the model's inputs).
-    detector_options : tuple of (name, value)
-        Detector options other than its defaults (``window``, ``persistence``,
-        ``reference_records`` …; checked by :func:`pcm_phm.detection.run_detection`).
-    oil_temperature_window_c : (float, float) or None
-        Records whose oil temperature ``t_oil_c`` lies outside this window [degC] are locked out
-        of detection and prognosis (the features' validity window,
-        :data:`pcm_phm.features.envelope.VALID_OIL_TEMPERATURE_C`, from the envelope sweep);
-        ``None`` keeps every record.
-    population_weight : float
-        Weight w of the training fleet's similarity posterior in the pooled prediction
-        (1 − w for the particle filter; :class:`~pcm_phm.pcm.baselines.PopulationModel`), used
-        when the chain runs with a training fleet; 0 gives the particle filter alone.
-    """
-
-    detector: str = "ninety_ninety"
-    particles: int = 1000
-    seed: int = 0
-    method: str = "first_passage"
-    threshold: str = "critical"
-    tune_noise: bool = True
-    covariates: bool = True
-    detector_options: tuple[tuple[str, Any], ...] = ()
-    oil_temperature_window_c: tuple[float, float] | None = (0.0, 90.0)
-    population_weight: float = POPULATION_WEIGHT
-
-    def __post_init__(self) -> None:
-        p = self.particles
-        if not is_integer(p) or p < 2:
-            raise InputError("particles", p, "an integer >= 2")
-        if not is_integer(self.seed) or self.seed < 0:
-            raise InputError("seed", self.seed, "an integer >= 0")
-        if self.method not in PREDICTION_METHODS:
-            raise InputError("method", self.method, f"one of {list(PREDICTION_METHODS)}")
-        if self.threshold not in THRESHOLDS:
-            raise InputError("threshold", self.threshold, f"one of {list(THRESHOLDS)}")
-        get_detector(self.detector)
-        pw = self.population_weight
-        if not is_number(pw) or not 0.0 <= pw <= 1.0:
-            raise InputError("population_weight", pw, "a weight in [0, 1]")
-        w = self.oil_temperature_window_c
-        if w is not None and not (len(w) == 2 and float(w[0]) < float(w[1])):
-            raise InputError(
-                "oil_temperature_window_c", w, "None or (low, high) in degC, low < high"
-            )
-
-    @classmethod
-    def from_study(cls, cfg: Mapping[str, Any]) -> PipelineConfig:
-        """The chain's settings from a study configuration (``[study] seed``, ``[detection]
-        detector``, ``[prognosis] particles, method``)."""
-        return cls(
-            detector=str(cfg["detection"]["detector"]),
-            particles=int(cfg["prognosis"]["particles"]),
-            seed=int(cfg["study"]["seed"]),
-            method=str(cfg["prognosis"]["method"]),
-        )
 
 
 @dataclass(frozen=True)
@@ -195,11 +112,18 @@ class FleetResult:
 class Pipeline:
     """The chain for one feature, fitted on the feature-selection database (module docstring).
 
+    Two ways to make one: ``Pipeline(config, feature="F_co", hazard=...)`` then
+    :meth:`fit` on the feature-selection records (raw records: the feature model is fitted
+    too) and :meth:`run` on a fleet, as scikit-learn's pipelines are used; or, as the study
+    does, ``Pipeline(fs_features, feature, hazard, ...)`` on a feature table already computed
+    (the measurement model is then fitted on first use).
+
     Parameters
     ----------
-    fs_features : DataFrame
+    fs_features : DataFrame or PipelineConfig
         Feature-selection records with the feature column (and ``degradation``, ``occlusion``,
-        ``sim_id``, the covariate columns).
+        ``sim_id``, the covariate columns); or the chain's settings, the records then given to
+        :meth:`fit`.
     feature : str
         The monitored feature (e.g. ``"F_co"``).
     hazard : (float, float) or None
@@ -207,7 +131,7 @@ class Pipeline:
     phi_crit : float, optional
         Critical occlusion of the fleet [-]; default the nominal filter's.
     config : PipelineConfig
-        The chain's settings.
+        The chain's settings (default ``PipelineConfig()``).
     critical_spread : (float, float)
         Mean and std of a unit's critical degradation (the testing manifest's
         ``critical_degradation``; :func:`pcm_phm.pcm.prognosis.prognose_database`).
@@ -216,41 +140,116 @@ class Pipeline:
         records the feature must not use (a missing, out-of-range or stuck reading of one of its
         sensors; a history from the time a fault of one of its sensors is isolated) are kept
         out of detection and prognosis, like the records outside the temperature window.
+
+    Examples
+    --------
+    >>> from pcm_phm.features.synthetic import synthetic_fs_records, synthetic_test_records
+    >>> fs = synthetic_fs_records(0, levels=6, per_level=10)
+    >>> fleet = synthetic_test_records(1, histories=2, healthy_histories=1, step_fh=50.0)
+    >>> pipe = Pipeline(PipelineConfig(particles=100), "F_co", (0.95, 1.05)).fit(fs)
+    >>> list(pipe.steps)
+    ['measurement_model', 'detection', 'prognosis']
+    >>> pipe.run(fleet).prognosis.metrics["n_histories_faulty"]
+    2
     """
 
     STEPS = ("measurement_model", "detection", "prognosis", "baselines")
 
     def __init__(
         self,
-        fs_features: pd.DataFrame,
-        feature: str,
+        fs_features: pd.DataFrame | PipelineConfig | None = None,
+        feature: str | None = None,
         hazard: tuple[float, float] | None = None,
         phi_crit: float | None = None,
-        config: PipelineConfig = PipelineConfig(),
+        config: PipelineConfig | None = None,
         critical_spread: tuple[float, float] = (1.0, 0.0),
         validator: Diagnoser | None = None,
     ) -> None:
-        if feature not in fs_features.columns:
-            raise InputError(
-                "feature", feature, f"a column of the features: {sorted(fs_features.columns)}"
-            )
-        self.fs_features = fs_features
+        if isinstance(fs_features, PipelineConfig):
+            if config is not None:
+                raise InputError("config", config, "the settings once (positional or config=)")
+            fs_features, config = None, fs_features
+        if not isinstance(feature, str):
+            raise InputError("feature", feature, "the name of the monitored feature")
         self.feature = feature
+        self.fs_features: pd.DataFrame | None = None
+        self.feature_model: FeatureModel | None = None
+        if fs_features is not None:
+            self._set_fs(fs_features)
         self.hazard = (1.0, 1.0) if hazard is None else (float(hazard[0]), float(hazard[1]))
         self._has_hazard = hazard is not None
         self.phi_crit = phi_crit
-        self.config = config
+        self.config = config if config is not None else PipelineConfig()
         self.critical_spread = (float(critical_spread[0]), float(critical_spread[1]))
         self.validator = validator
+        self.detection_step = DetectionStep.from_config(self.config)
+        self.measurement_step = MeasurementStep(self.config.covariates)
+
+    def __repr__(self) -> str:
+        fitted = "fitted" if self.fs_features is not None else "not fitted"
+        return (
+            f"Pipeline({self.feature!r}, detector={self.config.detector!r}, "
+            f"model={self.config.model!r}; {fitted})"
+        )
+
+    def _set_fs(self, fs_features: pd.DataFrame) -> None:
+        if self.feature not in fs_features.columns:
+            raise InputError(
+                "feature", self.feature, f"a column of the features: {sorted(fs_features.columns)}"
+            )
+        self.fs_features = fs_features
+
+    def fit(self, fs_records: pd.DataFrame) -> Pipeline:
+        """Fit the steps on the feature-selection database and return the pipeline.
+
+        ``fs_records``: the database's records, with the feature column or without it (the
+        feature model is then fitted on them, :class:`~pcm_phm.features.FeatureModel`, and
+        applied to every fleet :meth:`run` gets). Fits the measurement model and resolves the
+        prognosis step's degradation model (:class:`~pcm_phm.errors.InputError` ``model`` for
+        an unknown name)."""
+        if self.feature not in fs_records.columns:
+            fm = FeatureModel.fit(fs_records)
+            self.feature_model = fm
+            fs_records = with_features(fs_records, fm)
+        self._set_fs(fs_records)
+        self.__dict__.pop("measurement_model", None)  # refitted on these records
+        self.prognosis_step  # noqa: B018 - resolves the model now, before any fleet is read
+        self.measurement_model  # noqa: B018
+        return self
+
+    def _fs(self) -> pd.DataFrame:
+        if self.fs_features is None:
+            raise InputError("fs_features", None, "the feature-selection records: fit() first")
+        return self.fs_features
+
+    def _features(self, fleet: pd.DataFrame) -> pd.DataFrame:
+        """``fleet`` with the feature column (computed by the fitted feature model if missing)."""
+        if self.feature in fleet.columns or self.feature_model is None:
+            return fleet
+        return with_features(fleet, self.feature_model)
+
+    @cached_property
+    def prognosis_step(self) -> PrognosisStep:
+        """Step ``prognosis``: the degradation model ``config.model`` names (on first use:
+        detection alone never imports the prognosis)."""
+        return PrognosisStep.from_config(self.config)
+
+    @property
+    def steps(self) -> dict[str, Any]:
+        """The steps by name, in order: ``measurement_model``, ``detection``, ``prognosis``
+        (:mod:`pcm_phm.pipeline.steps`; the ``baselines`` of :meth:`run` with a training fleet
+        are the chain's, not a registry's)."""
+        return {
+            "measurement_model": self.measurement_step,
+            "detection": self.detection_step,
+            "prognosis": self.prognosis_step,
+        }
 
     @cached_property
     def measurement_model(self) -> MeasurementModel:
         """Step ``measurement_model``: the feature's table fitted on the feature-selection
         database (on first use; detection alone does not need it)."""
-        # lazy: the prognosis (numba, scipy; about 1 s): `pcm-phm detect` runs detection alone
-        from pcm_phm.pcm.prognosis import fit_measurement_model
-
-        return fit_measurement_model(self.fs_features, self.feature, self.config.covariates)
+        return self.measurement_step.fit(self._fs(), self.feature)
 
     def locked_out(self, fleet: pd.DataFrame) -> Any:
         """Mask of the records outside the oil-temperature window (none without ``t_oil_c``)
@@ -282,6 +281,7 @@ class Pipeline:
         """Step ``detection``: the configured detector over every history of ``fleet`` (records
         inside the oil-temperature window and trusted by the ``validator``; with a validator,
         each alarm checked by the diagnosis, :meth:`~pcm_phm.pcm.diagnosis.Diagnoser.confirm`)."""
+        fleet = self._features(fleet)
         diag = self._diagnose(fleet)
         kept = fleet[~(self._temperature_locked(fleet) | self.untrusted(fleet, diag))]
         return self._detect(kept, fleet, diag)
@@ -289,10 +289,7 @@ class Pipeline:
     def _detect(
         self, kept: pd.DataFrame, fleet: pd.DataFrame, diagnosis: pd.DataFrame | None = None
     ) -> DetectionResult:
-        c = self.config
-        det = run_detection(
-            self.fs_features, kept, self.feature, c.detector, **dict(c.detector_options)
-        )
+        det = self.detection_step.run(self._fs(), kept, self.feature)
         if self.validator is None:
             return det
         return replace(
@@ -311,6 +308,7 @@ class Pipeline:
         """Step ``prognosis``: every detected faulty history of ``fleet`` prognosed and scored
         (in ``workers`` processes; the result does not depend on it), pooled with the
         ``population`` model when one is given."""
+        fleet = self._features(fleet)
         kept = fleet[~self.locked_out(fleet)]
         return self._prognose(kept, detection, progress, workers, population)
 
@@ -322,17 +320,11 @@ class Pipeline:
         workers: int = 1,
         population: PopulationModel | None = None,
     ) -> PrognosisResult:
-        from pcm_phm.pcm.prognosis import detection_times, prognose_database  # lazy: as above
-
         if not self._has_hazard:
             raise InputError("hazard", None, "the hazard zone on the degradation, for a prognosis")
-        c = self.config
-        return prognose_database(
-            kept, self.feature, self.measurement_model, detection_times(detection.per_history),
-            hazard_degradation=self.hazard, phi_crit=self.phi_crit, n_particles=c.particles,
-            seed=c.seed, method=c.method, threshold=c.threshold, tune_noise=c.tune_noise,
-            critical_spread=self.critical_spread, progress=progress, workers=workers,
-            population=population,
+        return self.prognosis_step.run(
+            kept, self.feature, self.measurement_model, detection, self.hazard, self.phi_crit,
+            self.critical_spread, progress, workers, population,
         )  # fmt: skip
 
     def training_set(self, training: pd.DataFrame) -> TrainingSet:
@@ -340,6 +332,7 @@ class Pipeline:
         model learn them (the records this chain keeps)."""
         from pcm_phm.pcm.baselines import TrainingSet  # lazy: the prognosis, as above
 
+        training = self._features(training)
         kept = training[~self.locked_out(training)]
         return TrainingSet.from_records(kept, self.feature, self.measurement_model)
 
@@ -360,6 +353,7 @@ class Pipeline:
         from pcm_phm.pcm.prognosis import PrognosisSettings  # lazy: as above
 
         mm = self.measurement_model
+        fleet = self._features(fleet)
         kept = fleet[~self.locked_out(fleet)]
         train = training
         st = prognosis.metrics["settings"]
@@ -402,6 +396,8 @@ class Pipeline:
             return fn()
 
         run = step if step is not None else plain
+        self.prognosis_step  # noqa: B018 - the model resolved before the detection runs
+        fleet = self._features(fleet)
         diag = self._diagnose(fleet)
         untrusted = self.untrusted(fleet, diag)
         locked = self._temperature_locked(fleet) | untrusted
