@@ -4,8 +4,10 @@ Two things the source text alone does not give mkdocstrings:
 
 * docstrings completed at import time: :mod:`pcm_phm.api.databases` writes the options both
   database builders share once (``_BUILD_OPTIONS``) and a decorator puts them in place of the
-  ``{build_options}`` line of each builder's docstring; a docstring with such a placeholder line
-  is replaced by the one Python has at run time (what ``help()`` shows);
+  ``{build_options}`` line of each builder's docstring, :mod:`pcm_phm.pipeline.config` the
+  chain's settings in place of ``{settings}`` (``PipelineConfig``, ``pcm_phm.api.prognose``); a
+  function's or class's docstring with such a placeholder line is replaced by the one Python has
+  at run time (what ``help()`` shows);
 * Sphinx roles (``:func:`~pcm_phm.api.simulate```, ``:class:`Monitor```), which the docstrings
   use for ``help()`` readers and Sphinx alike, become Markdown code spans (``simulate``,
   ``Monitor``; a ``~`` keeps the last name, as Sphinx shows it).
@@ -18,7 +20,7 @@ import inspect
 import re
 from typing import Any
 
-from griffe import Extension, Function, Object
+from griffe import Class, Extension, Function, Object
 
 PLACEHOLDER = re.compile(r"^\s*\{[a-z_]+\}\s*$", re.MULTILINE)
 ROLE = re.compile(r":(?:py:)?(?:func|class|meth|attr|mod|data|exc|obj|const):`(~?)([^`]+)`")
@@ -39,7 +41,7 @@ class PcmPhmDocstrings(Extension):
         if doc is None:
             return
         text = doc.value
-        if isinstance(obj, Function) and PLACEHOLDER.search(text):
+        if isinstance(obj, Function | Class) and PLACEHOLDER.search(text):
             runtime = getattr(importlib.import_module(obj.module.path), obj.name).__doc__
             if runtime and not PLACEHOLDER.search(runtime):
                 text = inspect.cleandoc(runtime)

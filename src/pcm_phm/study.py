@@ -53,10 +53,14 @@ from pcm_phm.features.ranking import rank_features
 from pcm_phm.io import json_safe, write_json_atomic
 from pcm_phm.maintenance.fleet import FleetSpec
 from pcm_phm.maintenance.run import run_on_study
+from pcm_phm.pcm.models import get_model
 from pcm_phm.pcm.prognosis import critical_spread
 from pcm_phm.physics.plots import plot_filter_curve
-from pcm_phm.pipeline import Pipeline, PipelineConfig
+from pcm_phm.pipeline import PipelineConfig
+from pcm_phm.pipeline.chain import Pipeline
+from pcm_phm.pipeline.config import study_keys
 from pcm_phm.records.phme20 import find_data_dir, plot_validation, validate_phme20
+from pcm_phm.registry import load_plugins
 from pcm_phm.report import render_report
 from pcm_phm.scenarios.conditions import default_conditions
 from pcm_phm.scenarios.missions import default_missions
@@ -157,6 +161,11 @@ _ALLOWED = {k: set(v) for k, v in DEFAULT_CONFIG.items()}
 # longest history
 _ALLOWED["testing"] |= {"debris_source", "climate", "particle_size_rel_std", "max_fh"}
 _ALLOWED["feature_selection"] |= {"condition_shares"}  # default: the monitor's (_monitor_shares)
+# the chain's settings a study may set beyond its defaults: every PipelineConfig field with a
+# study key (pcm_phm.pipeline.config; [prognosis] model), and the plug-ins to import first
+for _section, _key in study_keys().values():
+    _ALLOWED.setdefault(_section, set()).add(_key)
+_ALLOWED["study"] |= {"plugins"}
 MISSION_ONLY = ("monitoring_points", "in_flight_step_fh", "climate", "particle_size_rel_std")
 """[testing] options of a mission fleet: dropped when a study's config sets usage = "conditions"
 (the fleet of every study before issue 10's missions, one flight condition per hour)."""
@@ -189,6 +198,7 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False)
                         f"config.{sec}.{key}", table[key], f"one of {sorted(_ALLOWED[sec])}"
                     )
         cfg = _merge(cfg, user)
+    _load_plugins(cfg)
     if cfg["testing"].get("usage") == "conditions":  # the study before issue 10's missions:
         for key in MISSION_ONLY:  # no mission options, the conditions' own oil temperatures
             cfg["testing"].pop(key, None)
@@ -198,6 +208,15 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False)
     _check_values(cfg)
     cfg["quick"] = bool(quick)
     return cfg
+
+
+def _load_plugins(cfg: dict[str, Any]) -> None:
+    """Import ``[study] plugins`` (and those of the environment and the installed entry points,
+    :func:`pcm_phm.registry.load_plugins`) before any name of the configuration is checked."""
+    modules = cfg["study"].get("plugins", [])
+    if not isinstance(modules, list) or not all(isinstance(m, str) for m in modules):
+        raise InputError("config.study.plugins", modules, "a list of module names")
+    load_plugins(modules, field="config.study.plugins")
 
 
 def _monitor_shares(testing: dict[str, Any]) -> dict[str, float] | None:
@@ -223,22 +242,18 @@ def _monitor_shares(testing: dict[str, Any]) -> dict[str, float] | None:
 
 def _check_values(cfg: dict[str, Any]) -> None:
     """Check the values a late stage needs now, before minutes of database builds."""
-    get_detector(cfg["detection"]["detector"])
+    get_detector(cfg["detection"]["detector"], field="config.detection.detector")
     feats = cfg["study"]["features"]
     if not isinstance(feats, list) or not feats:
         raise InputError("config.study.features", feats, "a non-empty list of feature names")
     for f in feats:
         get_feature(f)
-    if cfg["prognosis"]["method"] not in ("first_passage", "orchard"):
-        raise InputError(
-            "config.prognosis.method", cfg["prognosis"]["method"], "first_passage or orchard"
-        )
     n = cfg["prognosis"]["particles"]
-    if not is_integer(n) or n < 10:
+    if not is_integer(n) or n < 10:  # the study's own least (the config's is 2)
         raise InputError("config.prognosis.particles", n, "an integer >= 10")
+    pcfg = PipelineConfig.from_study(cfg)  # every chain setting the configuration holds
+    get_model(pcfg.model, field="config.prognosis.model")
     seed = cfg["study"]["seed"]
-    if not is_integer(seed) or seed < 0:
-        raise InputError("config.study.seed", seed, "an integer >= 0")
     ev = cfg["evaluation"]
     ev_seed = ev["seed"]
     if ev_seed is not None and (not is_integer(ev_seed) or ev_seed < 0):
@@ -519,7 +534,7 @@ def run_study(
         res = sensor_study(
             fs_df, te_df, features, hazard, phi_crit, accuracies_fs=scfg["accuracies_fs"],
             particles=int(scfg["particles"]), seed=seed, detector=pcfg.detector,
-            critical_spread=spread,
+            critical_spread=spread, model=pcfg.model,
         )  # fmt: skip
         payload = json_safe(res.to_json())
         write_json_atomic(out / "sensor_study.json", payload)

@@ -40,6 +40,7 @@ from pcm_phm.api.faults import FAULT_FILES, run_fault_study
 from pcm_phm.api.fleet import (
     PROGNOSE_FIGURES,
     PROGNOSE_FILES,
+    PROGNOSE_SETTINGS,
     RankingResult,
     detect,
     hazard_from_manifest,
@@ -71,6 +72,7 @@ __all__ = [
     "FAULT_FILES",
     "PROGNOSE_FIGURES",
     "PROGNOSE_FILES",
+    "PROGNOSE_SETTINGS",
     "AssessResult",
     "MAINTENANCE_FILES",
     "FilterCurve",

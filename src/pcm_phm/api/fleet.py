@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 from pcm_phm.api._common import PathLike, finite_or_none
 from pcm_phm.api.databases import check_feature, feature_tables
 from pcm_phm.errors import InputError, is_integer
+from pcm_phm.pipeline.config import settings, with_settings
 from pcm_phm.reprs import short_repr
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -20,6 +21,9 @@ if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.pcm.prognosis import PrognosisResult
 
 
+PROGNOSE_SETTINGS = tuple(f.name for f in settings(flagged=True))
+"""The chain settings :func:`prognose` takes: the :class:`~pcm_phm.pipeline.PipelineConfig`
+fields with a ``pcm-phm prognose`` flag (their documentation and checks are the config's)."""
 # Files ``prognose`` writes into its output folder (cleared by a rerun with overwrite=True).
 PROGNOSE_FILES = ("predictions.parquet", "tracks.parquet", "metrics.json", "measurement_model.json")
 PROGNOSE_FIGURES = ("ra_vs_time", "alpha_lambda", "prognosis", "alpha_lambda_history")
@@ -121,7 +125,9 @@ def detect(
     feature : str
         Feature name, e.g. ``"F_co"`` or ``"F_AS"`` (:data:`pcm_phm.features.FEATURES`).
     detector : str, default "ninety_ninety"
-        ``"ninety_ninety"`` (the seed's 90/90 rule), ``"cusum"`` or ``"ks"``.
+        A registered detector (:data:`pcm_phm.detection.DETECTORS`): ``"ninety_ninety"`` (the
+        seed's 90/90 rule), ``"cusum"``, ``"ks"`` or one :func:`~pcm_phm.detection.
+        register_detector` added.
     window : int, optional
         Records in the running distribution; default the detector's (10).
     persistence : int, optional
@@ -208,19 +214,21 @@ def prognose_outputs(out_dir: PathLike) -> list[Path]:
     return [p for p in names if p.exists()]
 
 
+@with_settings(PROGNOSE_SETTINGS)
 def prognose(
     fs_db: PathLike,
     test_db: PathLike,
     feature: str,
     *,
     out_dir: PathLike | None = None,
+    detector: str = "ninety_ninety",
     particles: int = 1000,
     seed: int = 0,
-    detector: str = "ninety_ninety",
     method: str = "first_passage",
     threshold: str = "critical",
     tune_noise: bool = True,
     covariates: bool = True,
+    model: str = "occlusion",
     figures: bool = True,
     overwrite: bool = False,
     progress: bool = False,
@@ -241,22 +249,7 @@ def prognose(
     out_dir : path, optional
         Folder to write ``predictions.parquet``, ``tracks.parquet``, ``metrics.json``,
         ``measurement_model.json`` and ``figures/*.png`` into; nothing is written by default.
-    particles : int, default 1000
-        Particles of the filter (>= 2).
-    seed : int, default 0
-        Master seed; each history's generator comes from ``SeedSequence([seed, history_id])``.
-    detector : str, default "ninety_ninety"
-        Detector that starts the prognosis (see :func:`detect`).
-    method : str, default "first_passage"
-        ``"first_passage"``: the RUL is the first time each particle's projected degradation
-        reaches the threshold; ``"orchard"``: Orchard's hazard-zone probability of failure.
-    threshold : str, default "critical"
-        Failure threshold: ``"critical"`` (the critical occlusion, d = 1) or ``"zone"`` (drawn
-        from the hazard zone for each particle).
-    tune_noise : bool, default True
-        Tune the growth random-walk std from the innovations (inflation only).
-    covariates : bool, default True
-        Measurement model with the operating-condition covariates.
+    {settings}
     figures : bool, default True
         Write the figures into ``out_dir/figures`` (when ``out_dir`` is given).
     overwrite : bool, default False
@@ -279,12 +272,16 @@ def prognose(
     >>> res.metrics["ra_mean"]  # doctest: +SKIP
     """
     # lazy: the library (numpy, pandas, ...): pcm_phm.api is loaded at the CLI's start-up
+    from pcm_phm.pcm.models import get_model
     from pcm_phm.pipeline import Pipeline, PipelineConfig
 
-    config = PipelineConfig(
-        detector=detector, particles=particles, seed=seed, method=method, threshold=threshold,
-        tune_noise=tune_noise, covariates=covariates,
-    )  # fmt: skip
+    chain: dict[str, Any] = {
+        "detector": detector, "particles": particles, "seed": seed, "method": method,
+        "threshold": threshold, "tune_noise": tune_noise, "covariates": covariates,
+        "model": model,
+    }  # fmt: skip
+    config = PipelineConfig(**chain)  # every setting checked by the config, the model by name:
+    get_model(config.model)  # before any database is read
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         if out.exists() and not out.is_dir():

@@ -24,6 +24,7 @@ from typing import Any, NoReturn
 from pcm_phm._version import __version__
 from pcm_phm.cli._util import HelpFormatter, print_help
 from pcm_phm.errors import InputError
+from pcm_phm.registry import PLUGINS_ENV, load_plugins
 
 # Sub-command modules, in the order they appear in ``--help``.
 COMMAND_MODULES = (
@@ -41,11 +42,16 @@ COMMAND_MODULES = (
     "study",
 )
 
-EXAMPLE = """\
+EXAMPLE = f"""\
 examples:
   pcm-phm simulate --occlusion 0.4 --condition hover --out snap.parquet --plot snap.png
   pcm-phm study --quick --out quick-study
+  pcm-phm --plugin my_detectors detect --detector my_rule ...
   pcm-phm COMMAND --help
+
+plug-ins (modules that register detectors, features, degradation models, sensors): --plugin
+MODULE, the environment variable {PLUGINS_ENV} (comma-separated) and the entry points of
+group pcm_phm.plugins of installed packages.
 """
 
 _INVALID_CHOICE = re.compile(r"invalid choice: '([^']*)' \(choose from (.*)\)")
@@ -83,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=HelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"pcm-phm {__version__}")
+    parser.add_argument(
+        "--plugin", action="append", metavar="MODULE",
+        help="import MODULE first: its detectors, features, models and sensors join the "
+        "registries (repeatable)",
+    )  # fmt: skip
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     parser.set_defaults(func=print_help(parser))
     for name in COMMAND_MODULES:
@@ -136,7 +147,21 @@ def user_message(exc: InputError, names: dict[str, str]) -> str:
     return f"{field}={exc.value!r} is not valid: {allowed}{hint}"
 
 
+def _plugins(argv: Sequence[str] | None) -> list[str]:
+    """The ``--plugin`` modules of ``argv`` (read before the parser is built: its help lists
+    the registered names)."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--plugin", action="append", default=[])
+    known, _ = pre.parse_known_args(argv)
+    return list(known.plugin)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        load_plugins(_plugins(argv))
+    except InputError as exc:
+        print(f"pcm-phm: error: {user_message(exc, {'plugins': '--plugin'})}", file=sys.stderr)
+        return 2
     parser = build_parser()
     args = parser.parse_args(argv)
     prefix = f"pcm-phm {args.command}" if args.command else "pcm-phm"

@@ -156,6 +156,37 @@ def int_at_least(minimum: int) -> Any:
     return parse
 
 
+def add_setting(parser: argparse.ArgumentParser, f: Any) -> tuple[str, bool]:
+    """The flag of the :class:`~pcm_phm.pipeline.PipelineConfig` field ``f`` (its metadata:
+    flag, help, choices, registered names, minimum; :mod:`pcm_phm.pipeline.config`), with the
+    field's default; returns (the argparse dest, whether the flag turns the setting off)."""
+    meta = f.metadata
+    flag = str(meta["flag"])
+    text = str(meta["help"])
+    if flag.startswith("--no-"):
+        parser.add_argument(flag, action="store_true", help=f"turn off (default on): {text}")
+        return flag[2:].replace("-", "_"), True
+    kwargs: dict[str, Any] = {"default": f.default}
+    if meta.get("choices"):
+        kwargs["choices"] = list(meta["choices"])
+    if meta.get("names") is not None:
+        text += f" (registered: {', '.join(meta['names']())})"
+    if meta.get("minimum") is not None:
+        # every --seed reads as a seed (its own message); other integers by their least value
+        kwargs["type"] = seed_arg if f.name == "seed" else int_at_least(int(meta["minimum"]))
+        kwargs["metavar"] = "N"
+    if meta.get("unit"):
+        text += f" [{meta['unit']}]"
+    parser.add_argument(flag, help=text, **kwargs)
+    return flag[2:].replace("-", "_"), False
+
+
+def setting_values(args: argparse.Namespace, dests: dict[str, tuple[str, bool]]) -> dict[str, Any]:
+    """Field name -> the value parsed by the flags :func:`add_setting` added (``dests``)."""
+    return {name: (not getattr(args, d)) if off else getattr(args, d) for name, (d, off) in
+            dests.items()}  # fmt: skip
+
+
 def output_path(field: str, value: str, suffixes: tuple[str, ...], overwrite: bool = False) -> Path:
     """Check an output file path before any work: allowed suffix, existing writable folder, and
     no existing file unless ``overwrite``."""

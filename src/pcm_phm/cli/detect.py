@@ -19,11 +19,13 @@ from pcm_phm.cli._util import (
     add_databases,
     add_json,
     add_overwrite,
+    add_setting,
     check_new,
     human,
     write_json_and_plot,
 )
 from pcm_phm.errors import InputError
+from pcm_phm.pipeline.config import settings
 
 
 def run(args: argparse.Namespace) -> int:
@@ -76,9 +78,7 @@ def register(subparsers: Any) -> None:
     )  # fmt: skip
     add_databases(parser)
     parser.add_argument("--feature", required=True, help="feature name (e.g. F_co, F_AS)")
-    parser.add_argument(
-        "--detector", default="ninety_ninety", help="detector: ninety_ninety, cusum or ks"
-    )
+    add_setting(parser, next(f for f in settings() if f.name == "detector"))
     parser.add_argument(
         "--window", type=int, metavar="N",
         help="records in the running distribution (default: the detector's)",

@@ -15,7 +15,17 @@ from typing import Any
 
 from pcm_phm.api import hazard_from_manifest as hazard_from_manifest
 from pcm_phm.api import prognose
-from pcm_phm.cli._util import add_command, add_databases, add_overwrite, int_at_least, seed_arg
+from pcm_phm.cli._util import (
+    add_command,
+    add_databases,
+    add_overwrite,
+    add_setting,
+    setting_values,
+)
+from pcm_phm.pipeline.config import settings
+
+# the chain's flags, one per PipelineConfig field with a flag: field -> (dest, turns it off)
+SETTING_DESTS: dict[str, tuple[str, bool]] = {}
 
 
 def register(subparsers: Any) -> None:
@@ -30,45 +40,13 @@ def register(subparsers: Any) -> None:
         "--out", required=True, metavar="DIR",
         help="output folder (predictions, tracks, metrics, figures)",
     )  # fmt: skip
-    p.add_argument("--particles", type=int_at_least(2), default=1000, help="number of particles")
-    p.add_argument("--seed", type=seed_arg, default=0, help="master seed")
-    p.add_argument(
-        "--detector", default="ninety_ninety", help="detector: ninety_ninety, cusum or ks"
-    )
-    p.add_argument(
-        "--method",
-        default="first_passage",
-        choices=["first_passage", "orchard"],
-        help="RUL from the first passage of each particle's projection over the threshold, or "
-        "Orchard's hazard-zone probability of failure",
-    )
-    p.add_argument(
-        "--no-tune-noise",
-        action="store_true",
-        help="keep the growth random-walk std at its prior (no innovation-based tuning)",
-    )
-    p.add_argument(
-        "--threshold",
-        default="critical",
-        choices=["critical", "zone"],
-        help="failure threshold: the critical occlusion, or drawn from the hazard zone",
-    )
+    flagged = {f.name: f for f in settings(flagged=True)}  # the API's PROGNOSE_SETTINGS
+    SETTING_DESTS.update({name: add_setting(p, f) for name, f in flagged.items()})
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    p.add_argument(
-        "--no-covariates",
-        action="store_true",
-        help="measurement model without the operating-condition covariates",
-    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_overwrite(p, "the outputs of an earlier prognose in --out (all of them)")
-    p.set_defaults(
-        func=run,
-        field_flags={
-            "out_dir": "--out",
-            "tune_noise": "--no-tune-noise",
-            "covariates": "--no-covariates",
-        },
-    )
+    off = {name: str(flagged[name].metadata["flag"]) for name, (_, o) in SETTING_DESTS.items() if o}
+    p.set_defaults(func=run, field_flags={"out_dir": "--out", **off})
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,16 +56,10 @@ def run(args: argparse.Namespace) -> int:
         args.test_db,
         args.feature,
         out_dir=args.out,
-        particles=args.particles,
-        seed=args.seed,
-        detector=args.detector,
-        method=args.method,
-        threshold=args.threshold,
-        tune_noise=not args.no_tune_noise,
-        covariates=not args.no_covariates,
         figures=not args.no_figures,
         overwrite=args.overwrite,
         progress=not args.quiet,
+        **setting_values(args, SETTING_DESTS),
     )
     m = result.metrics
     print(

@@ -231,7 +231,11 @@ register_detector(
             "fraction": "share of the running distribution above it to declare a fault [-] (0.9)",
         },
         memory=trailing_window,
-        monitor_options={"window": "window", "baseline_quantile": "quantile", "fraction": "fraction"},
+        monitor_options={
+            "window": "window",
+            "baseline_quantile": "quantile",
+            "fraction": "fraction",
+        },
         threshold=_quantile_threshold,
         check=_check_ninety_ninety,
     ),
@@ -266,10 +270,10 @@ register_detector(
 )
 
 
-def get_detector(name: str) -> DetectorSpec:
-    """The detector ``name``; :class:`InputError` (``detector``) for an unknown name, with the
-    registered names and a near miss."""
-    return DETECTORS.resolve(name)
+def get_detector(name: str, field: str = "detector") -> DetectorSpec:
+    """The detector ``name``; :class:`InputError` (naming ``field``) for an unknown name, with
+    the registered names and a near miss."""
+    return DETECTORS.resolve(name, field)
 
 
 def resolve_options(spec: DetectorSpec, options: Mapping[str, Any]) -> dict[str, Any]:

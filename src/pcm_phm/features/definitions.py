@@ -311,7 +311,7 @@ register_feature(
 )
 
 
-def get_feature(name: str) -> FeatureSpec:
-    """The registered feature ``name``; :class:`InputError` (``feature``) for an unknown name,
-    with the registered names and a near miss."""
-    return FEATURES.resolve(name)
+def get_feature(name: str, field: str = "feature") -> FeatureSpec:
+    """The registered feature ``name``; :class:`InputError` (naming ``field``) for an unknown
+    name, with the registered names and a near miss."""
+    return FEATURES.resolve(name, field)

@@ -276,13 +276,13 @@ def register_model(
     return MODELS.register(name, factory)
 
 
-def get_model(name: str | ModelFactory) -> ModelFactory:
+def get_model(name: str | ModelFactory, field: str = "model") -> ModelFactory:
     """The factory of the model ``name`` (a factory is returned as it is);
-    :class:`~pcm_phm.errors.InputError` (``model``) for an unknown name, with the registered
-    names and a near miss."""
+    :class:`~pcm_phm.errors.InputError` (naming ``field``) for an unknown name, with the
+    registered names and a near miss."""
     if isinstance(name, ModelFactory):
         return name
-    return MODELS.resolve(name)
+    return MODELS.resolve(name, field)
 
 
 register_model(DEFAULT_MODEL, OcclusionFactory())

@@ -89,7 +89,7 @@ class PipelineConfig:
     """
 
     detector: str = setting(
-        "ninety_ninety", "detector that starts the prognosis", flag="--detector",
+        "ninety_ninety", "fault detector (its alarm starts the prognosis)", flag="--detector",
         study=("detection", "detector"), names=_detector_names,
         doc="A name of :data:`pcm_phm.detection.DETECTORS` (:func:`~pcm_phm.detection."
         "register_detector`).",
@@ -113,8 +113,8 @@ class PipelineConfig:
         "drawn from the hazard zone for each particle", flag="--threshold", choices=THRESHOLDS,
     )  # fmt: skip
     tune_noise: bool = setting(
-        True, "tune the growth random-walk std from the innovations (inflation only; off: keep "
-        "it at its prior)", flag="--no-tune-noise",
+        True, "tune the growth random-walk std from the innovations (inflation only)",
+        flag="--no-tune-noise",
     )  # fmt: skip
     covariates: bool = setting(
         True, "measurement model with the operating-condition covariates (the model's inputs)",

@@ -34,7 +34,8 @@ from pcm_phm.pcm.diagnosis import Diagnoser, component_of, group_of
 from pcm_phm.pcm.prognosis import critical_spread
 from pcm_phm.physics.faults import FAULT_KINDS, severity_range
 from pcm_phm.physics.params import default_params
-from pcm_phm.pipeline import Pipeline, PipelineConfig
+from pcm_phm.pipeline import PipelineConfig
+from pcm_phm.pipeline.chain import Pipeline
 
 DEFAULT_FAULT_FRACTIONS = (0.5, 1.0)
 """Severities as fractions of each fault's upper range (where it would need maintenance itself)."""

@@ -40,7 +40,8 @@ from pcm_phm.features.model import with_features
 from pcm_phm.io import save_figure_atomic
 from pcm_phm.parallel import fork_map
 from pcm_phm.physics.params import default_params
-from pcm_phm.pipeline import Pipeline, PipelineConfig
+from pcm_phm.pipeline import PipelineConfig
+from pcm_phm.pipeline.chain import Pipeline
 from pcm_phm.reprs import short_repr
 
 DP_COLUMN = "dp_hp_filter_pa"
@@ -205,6 +206,7 @@ def sensor_study(
     detector: str = "ninety_ninety",
     workers: int | None = None,
     critical_spread: tuple[float, float] = (1.0, 0.0),
+    model: str = "occlusion",
 ) -> SensorStudyResult:
     """Run the chain for every ΔP sensor class (module docstring).
 
@@ -219,8 +221,9 @@ def sensor_study(
         Hazard zone on the degradation [-]; ``phi_crit`` the fleet's critical occlusion.
     accuracies_fs : sequence of float
         The classes [fraction of full scale].
-    particles, seed, detector
-        Chain settings (:class:`pcm_phm.pipeline.PipelineConfig`).
+    particles, seed, detector, model
+        Chain settings (:class:`pcm_phm.pipeline.PipelineConfig`; ``model`` the degradation
+        model's registered name).
     critical_spread : (float, float)
         The testing manifest's ``critical_degradation`` (:class:`pcm_phm.pipeline.Pipeline`).
     workers : int, optional
@@ -230,7 +233,9 @@ def sensor_study(
     classes = sorted(float(v) for v in accuracies_fs)
     if not classes or any(not 0 < a <= 1 for a in classes):
         raise InputError("accuracies_fs", list(accuracies_fs), "fractions of full scale in (0, 1]")
-    config = PipelineConfig(detector=detector, particles=int(particles), seed=int(seed))
+    config = PipelineConfig(
+        detector=detector, particles=int(particles), seed=int(seed), model=model
+    )
     # one task per class and feature, the noisiest class first: its particles' first passages
     # run longest (the 1 % FS class took 85 s of the study's 97 s with F_co and F_AS together)
     tasks = [(a, f) for a in reversed(classes) for f in features]
