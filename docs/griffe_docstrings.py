@@ -20,7 +20,15 @@ import inspect
 import re
 from typing import Any
 
+import sys
+from pathlib import Path
+
 from griffe import Class, Extension, Function, Object
+
+# The runtime docstrings are this checkout's (src/ first), not those of an installed pcm-phm.
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+if SRC not in sys.path:
+    sys.path.insert(0, SRC)
 
 PLACEHOLDER = re.compile(r"^\s*\{[a-z_]+\}\s*$", re.MULTILINE)
 ROLE = re.compile(r":(?:py:)?(?:func|class|meth|attr|mod|data|exc|obj|const):`(~?)([^`]+)`")
