@@ -8,6 +8,10 @@ import pytest
 
 from pcm_phm.cli import main
 
+# tests/plugins/ holds plug-in modules that register toys when imported (tests/test_plugins.py
+# imports them, and removes them after): the doctest collection must not import them
+collect_ignore = ["plugins"]
+
 
 @pytest.fixture(scope="session")
 def quick_study(tmp_path_factory: pytest.TempPathFactory) -> Path:
