@@ -111,7 +111,7 @@ def test_settings_from_a_study_configuration() -> None:
     cfg["prognosis"]["particles"] = 1
     with pytest.raises(InputError) as err:
         PipelineConfig.from_study(cfg)
-    assert err.value.field == "particles"
+    assert err.value.field == "config.prognosis.particles"  # the TOML key it came from
 
 
 def test_a_feature_the_records_do_not_have() -> None:
