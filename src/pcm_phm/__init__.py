@@ -9,7 +9,10 @@ lazily, so that ``import pcm_phm`` stays fast: :func:`simulate`, :func:`mission_
 :func:`filter_curve`,
 :func:`build_feature_selection_database`, :func:`build_testing_database`,
 :func:`database_info`, :func:`rank_features`, :func:`detect`, :func:`prognose`,
-:func:`assess`, :func:`validate_phme20`, :func:`run_study`, :func:`run_maintenance`; and the online
+:func:`assess`, :func:`validate_phme20`, :func:`run_study`, :func:`run_maintenance`, the fleet
+ground station (:func:`fleet_init`, :func:`fleet_register`, :func:`fleet_ingest`,
+:func:`fleet_update`, :func:`fleet_replace`, :func:`fleet_status`, :func:`fleet_plan`,
+:func:`fleet_dashboard`); and the online
 :class:`~pcm_phm.records.monitor.Monitor` with its :class:`AssessConfig`.
 """
 
@@ -34,6 +37,14 @@ API_FUNCTIONS = (
     "run_study",
     "run_maintenance",
     "run_fault_study",
+    "fleet_init",
+    "fleet_register",
+    "fleet_ingest",
+    "fleet_update",
+    "fleet_replace",
+    "fleet_status",
+    "fleet_plan",
+    "fleet_dashboard",
 )
 
 __all__ = ["__version__", *API_FUNCTIONS, "Monitor", "AssessConfig"]
@@ -45,6 +56,14 @@ if TYPE_CHECKING:  # pragma: no cover
     from pcm_phm.api import database_info as database_info
     from pcm_phm.api import detect as detect
     from pcm_phm.api import filter_curve as filter_curve
+    from pcm_phm.api import fleet_dashboard as fleet_dashboard
+    from pcm_phm.api import fleet_ingest as fleet_ingest
+    from pcm_phm.api import fleet_init as fleet_init
+    from pcm_phm.api import fleet_plan as fleet_plan
+    from pcm_phm.api import fleet_register as fleet_register
+    from pcm_phm.api import fleet_replace as fleet_replace
+    from pcm_phm.api import fleet_status as fleet_status
+    from pcm_phm.api import fleet_update as fleet_update
     from pcm_phm.api import mission_commands as mission_commands
     from pcm_phm.api import prognose as prognose
     from pcm_phm.api import rank_features as rank_features

@@ -16,12 +16,21 @@ function                                 command
 :func:`validate_phme20`                  ``pcm-phm validate phme20``
 :func:`run_study`                        ``pcm-phm study``
 :func:`run_maintenance`                  ``pcm-phm maintenance``
+:func:`fleet_init`                       ``pcm-phm fleet init``
+:func:`fleet_register`                   ``pcm-phm fleet register``
+:func:`fleet_ingest`                     ``pcm-phm fleet ingest``
+:func:`fleet_update`                     ``pcm-phm fleet update``
+:func:`fleet_replace`                    ``pcm-phm fleet replace``
+:func:`fleet_status`                     ``pcm-phm fleet status``
+:func:`fleet_plan`                       ``pcm-phm fleet plan``
+:func:`fleet_dashboard`                  ``pcm-phm fleet dashboard``
 =======================================  ==================================================
 
 Every function is re-exported lazily by :mod:`pcm_phm` (``pcm_phm.detect(...)``). One module
 a stage: :mod:`~pcm_phm.api.simulation`, :mod:`~pcm_phm.api.databases`,
 :mod:`~pcm_phm.api.fleet` (ranking, detection, prognosis), :mod:`~pcm_phm.api.records`
-(recorded runs, PHME20), :mod:`~pcm_phm.api.study` and :mod:`~pcm_phm.api.maintenance`. Mistakes raise
+(recorded runs, PHME20), :mod:`~pcm_phm.api.study`, :mod:`~pcm_phm.api.maintenance` and
+:mod:`~pcm_phm.api.station` (the fleet ground station). Mistakes raise
 :class:`pcm_phm.errors.InputError` naming the parameter (the CLI names the flag instead).
 Units are SI inside; the exceptions are stated: flight hours [fh] on the simulated fleets,
 the recorded file's own time unit in :func:`assess`.
@@ -64,6 +73,21 @@ from pcm_phm.api.simulation import (
     simulate,
     simulation_size_bytes,
 )
+from pcm_phm.api.station import (
+    FleetStatus,
+    ReplacementPlan,
+    StationInfo,
+    UpdateReport,
+    fleet_dashboard,
+    fleet_ingest,
+    fleet_init,
+    fleet_plan,
+    fleet_register,
+    fleet_replace,
+    fleet_status,
+    fleet_update,
+    station_info,
+)
 from pcm_phm.api.study import StudyResult, run_study
 
 __all__ = [
@@ -74,9 +98,13 @@ __all__ = [
     "AssessResult",
     "MAINTENANCE_FILES",
     "FilterCurve",
+    "FleetStatus",
     "PathLike",
     "RankingResult",
+    "ReplacementPlan",
+    "StationInfo",
     "StudyResult",
+    "UpdateReport",
     "ValidationResult",
     "assess",
     "assess_columns",
@@ -85,6 +113,14 @@ __all__ = [
     "database_info",
     "detect",
     "filter_curve",
+    "fleet_dashboard",
+    "fleet_ingest",
+    "fleet_init",
+    "fleet_plan",
+    "fleet_register",
+    "fleet_replace",
+    "fleet_status",
+    "fleet_update",
     "hazard_from_manifest",
     "prognose",
     "prognose_outputs",
@@ -97,6 +133,7 @@ __all__ = [
     "run_study",
     "simulate",
     "simulation_size_bytes",
+    "station_info",
     "validate_phme20",
     "weak_prior_message",
 ]

@@ -39,6 +39,7 @@ COMMAND_MODULES = (
     "maintenance",
     "faults",
     "study",
+    "fleet",
 )
 
 EXAMPLE = """\
@@ -99,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _leaf_parser(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Any:
     """The (sub-)sub-command parser that parsed ``args``."""
     current = parser
-    for dest in ("command", "database_command", "features_command"):
+    for dest in ("command", "database_command", "features_command", "fleet_command"):
         choice = getattr(args, dest, None)
         if choice is None:
             continue

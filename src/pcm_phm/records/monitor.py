@@ -510,6 +510,30 @@ class Monitor:
         keep_physics = self.keep_distributions and self._similarity is not None
         self._physics_dists.append(physics if keep_physics else None)
 
+    def forget_history(self, keep: int = 0) -> None:
+        """Drop the kept history but its last ``keep`` entries: the output rows and their RUL
+        distributions, the closed blocks and their HI estimates (what :attr:`rows`,
+        :attr:`distributions`, :attr:`blocks` and :attr:`hi_estimate_pa` return).
+
+        A monitor in service (:mod:`pcm_phm.station`) calls it once it has stored what it needs,
+        so that its state stays bounded whatever the length of the record. Nothing it emits
+        later changes: the history is only read for the figures, except the blocks of an in-run
+        baseline that is not complete yet, which are kept until it is.
+        """
+        if not is_integer(keep) or keep < 0:
+            raise InputError("keep", keep, "an integer >= 0")
+
+        def trim(values: list[Any]) -> None:
+            del values[: max(len(values) - int(keep), 0)]
+
+        for name in OUTPUT_COLUMNS:
+            trim(getattr(self._rows, name))
+        trim(self._dists)
+        trim(self._physics_dists)
+        if self._baseline is not None:  # else the blocks so far are the baseline to come
+            for values in (self._bt, self._bz, self._hi):
+                trim(values)
+
     # ---------------------------------------------------------------------------------- output
     @property
     def rows(self) -> pd.DataFrame:
