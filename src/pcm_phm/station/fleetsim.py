@@ -16,7 +16,10 @@ many flights are asked for at a time nor on the other units.
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -108,3 +111,24 @@ def unit_records(
         "q_orifice_m3s": q_or, "t_oil_c": t_sens, "occlusion": phi[rep],
         "degradation": phi[rep] / unit.phi_crit, "eol_fh": unit.eol_fh,
     })  # fmt: skip
+
+
+def flight_files(
+    records: pd.DataFrame, folder: str | os.PathLike[str], sizes: Sequence[int] | int = 1
+) -> list[Path]:
+    """Write a unit's records as files of consecutive flights (``sizes`` flights each, cycled;
+    the last file takes the rest) named ``UNIT-FIRSTFLIGHT.parquet``; returns them in order."""
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    flights = pd.unique(records["flight_id"])
+    cycle = [int(sizes)] if isinstance(sizes, int) else [int(s) for s in sizes]
+    files, start, k = [], 0, 0
+    while start < len(flights):
+        chunk = flights[start : start + cycle[k % len(cycle)]]
+        part = records[records["flight_id"].isin(chunk)]
+        path = out / f"{chunk[0]}.parquet"
+        part.to_parquet(path, index=False)
+        files.append(path)
+        start += len(chunk)
+        k += 1
+    return files

@@ -170,7 +170,15 @@ def samples(table: pa.Table, config: StationConfig, name: str) -> dict[str, Floa
     spec = [config.time_col]
     spec += [config.dp_col] if config.dp_col else [str(config.p_up_col), str(config.p_down_col)]
     spec += [c for c in (config.flow_col, config.temperature_col) if c]
-    _require(table, spec, name, "the store's recording columns or the testing-database columns")
+    missing = [c for c in spec if c not in table.column_names]
+    if missing:
+        lack = [c for c in TESTING_COLUMNS if c not in table.column_names]
+        raise InputError(
+            "file", name,
+            f"the testing-database columns (missing column(s) {', '.join(lack)}) or the store's "
+            f"recording columns (missing column(s) {', '.join(missing)}); available: "
+            f"{', '.join(table.column_names)}",
+        )  # fmt: skip
     _, s_per_unit = time_unit_factor("time_unit", config.time_unit)
     out["station_time_fh"] = _finite(table, config.time_col, name) * (s_per_unit / 3600.0)
     if config.dp_col:
