@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pcm_phm.api._common import PathLike
-from pcm_phm.errors import InputError, is_number
+from pcm_phm.errors import InputError, is_integer, is_number
 from pcm_phm.reprs import short_repr
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -321,6 +321,7 @@ def fleet_update(
     workers: int | None = 1,
     scheduler: str | None = None,
     rebuild: bool = False,
+    chunk_size: int | None = None,
     progress: bool = False,
 ) -> UpdateReport:
     """Advance every filter with new records from its saved state; write its status.
@@ -341,6 +342,9 @@ def fleet_update(
         folder. Same results as in-process.
     rebuild : bool, default False
         Replay every element from its records (after an upgrade of pcm-phm, or to verify).
+    chunk_size : int, optional
+        Elements sent to a worker and committed together (default: about four chunks a
+        worker, at most 16).
     progress : bool, default False
         A line per committed chunk on stderr.
 
@@ -363,8 +367,10 @@ def fleet_update(
     def show(counts: dict[str, int]) -> None:
         print(f"committed {counts['elements']} element(s)", file=sys.stderr)
 
+    if chunk_size is not None and (not is_integer(chunk_size) or chunk_size < 1):
+        raise InputError("chunk_size", chunk_size, "an integer >= 1")
     out = run_update(Store(store), workers=workers, scheduler=scheduler, rebuild=rebuild,
-                     on_commit=show if progress else None)  # fmt: skip
+                     chunk_size=chunk_size, on_commit=show if progress else None)  # fmt: skip
     return UpdateReport(out["elements"], out["units"], out["rows"], out["stale"],
                         out["executor"], out["elapsed_s"])  # fmt: skip
 

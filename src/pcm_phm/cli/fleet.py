@@ -183,6 +183,8 @@ def register(subparsers: Any) -> None:
         "Dask scheduler address (tcp://host:port); its workers must reach --store",
     )
     p.add_argument("--rebuild", action="store_true", help="replay every element from its records")
+    p.add_argument("--chunk-size", type=int_at_least(1), default=None, metavar="N",
+                   help="elements per worker task and commit (default: about 4 a worker, <= 16)")
     p.add_argument("--quiet", action="store_true", help="no line per committed chunk")
     _json(p, "the counts and timing")
     p.set_defaults(func=run_update, field_flags=FIELD_FLAGS)
@@ -318,7 +320,7 @@ def run_update(args: argparse.Namespace) -> int:
     check_new("json", args.json, args.overwrite)
     rep = fleet_update(args.store, workers=args.workers if args.workers else 1,
                        scheduler=args.scheduler, rebuild=args.rebuild,
-                       progress=not args.quiet)  # fmt: skip
+                       chunk_size=args.chunk_size, progress=not args.quiet)  # fmt: skip
     print(f"updated {rep.elements} element(s) of {rep.units} unit(s), {rep.rows} row(s), "
           f"{rep.stale} left for the next update, in {rep.elapsed_s:.1f} s ({rep.executor})",
           file=human(args))  # fmt: skip

@@ -265,9 +265,12 @@ def run_update(
     workers: int | None = 1,
     scheduler: str | None = None,
     rebuild: bool = False,
+    chunk_size: int | None = None,
     on_commit: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """Advance every element with new records; returns counts and timings."""
+    """Advance every element with new records; returns counts and timings. ``chunk_size``
+    elements are sent to a worker and committed together (default: about four chunks a
+    worker, at most 16)."""
     t0 = time.perf_counter()
     executor = make_executor(workers=workers, scheduler=scheduler)
     with store.update_lock(), contextlib.closing(store.connect()) as conn:
@@ -275,7 +278,7 @@ def run_update(
         tasks = [Task(i, KIND, w) for i, w in enumerate(work)]
         plan = UpdatePlan(str(store.root), store.config, store.prior, tasks)
         n_workers = 1 if workers is None and scheduler is None else (workers or 8)
-        size = max(1, min(16, math.ceil(len(tasks) / (4 * max(1, n_workers)))))
+        size = chunk_size or max(1, min(16, math.ceil(len(tasks) / (4 * max(1, n_workers)))))
         chunks = [
             ChunkSpec(i, a, min(a + size, len(tasks)))
             for i, a in enumerate(range(0, len(tasks), size))
