@@ -130,7 +130,9 @@ def test_daily_updates_equal_one_run_over_all_records_to_the_last_digit(
     # and both equal the Monitor itself fed every record of the unit in one call
     store = Store(stores["daily"])
     for unit in world["records"]:
-        s = aggregate({c: stored_records(store, unit)[c].to_numpy() for c in sample_columns(store.config)})
+        s = aggregate(
+            {c: stored_records(store, unit)[c].to_numpy() for c in sample_columns(store.config)}
+        )
         mon = new_monitor(store.config, store.prior, unit, 0)
         direct = mon.update(s["station_time_fh"], s["station_dp_pa"])
         mine = rows[rows["unit_id"] == unit]
@@ -230,7 +232,9 @@ def test_ingest_refuses_bad_files_moves_them_aside_and_takes_the_others(
     assert main(argv) == 2
     out, err = capsys.readouterr()
     lines = err.strip().splitlines()
-    assert len(lines) == len(bad) and all(line.startswith("pcm-phm fleet ingest: error: FILE=") for line in lines)
+    assert len(lines) == len(bad) and all(
+        line.startswith("pcm-phm fleet ingest: error: FILE=") for line in lines
+    )
     reasons = dict(zip(bad, lines, strict=True))
     assert "row 1" in reasons["nan"] and "dp_hp_filter_pa" in reasons["nan"]
     assert "missing column(s) dp_hp_filter_pa" in reasons["columns"]
@@ -254,14 +258,19 @@ def test_ingest_refuses_bad_files_moves_them_aside_and_takes_the_others(
     assert rep.rejected[0]["reason"] == "an existing CSV or Parquet file"
 
 
-def test_a_unit_never_registered_is_refused_until_it_is(world: dict[str, Any], tmp_path: Path) -> None:
+def test_a_unit_never_registered_is_refused_until_it_is(
+    world: dict[str, Any], tmp_path: Path
+) -> None:
     store = tmp_path / "st"
     pcm_phm.fleet_init(store, 70.0, dp_unit="psid", test_db=world["root"] / "test-db")
     f = tmp_path / "f.parquet"
     _one_flight(world, "H0002", 1).to_parquet(f)
     rep = pcm_phm.fleet_ingest(store, [f])
     assert "never registered" in rep.rejected[0]["reason"] and not f.exists()
-    assert pcm_phm.fleet_register(store, ["H0002", "H0002"]) == {"registered": ["H0002"], "known": []}
+    assert pcm_phm.fleet_register(store, ["H0002", "H0002"]) == {
+        "registered": ["H0002"],
+        "known": [],
+    }
     assert pcm_phm.fleet_register(store, ["H0002"])["known"] == ["H0002"]
     moved = Path(rep.rejected[0]["moved_to"])
     assert pcm_phm.fleet_ingest(store, [moved]).accepted[0]["units"] == ["H0002"]
@@ -301,7 +310,9 @@ def test_a_replacement_starts_a_new_element_even_when_logged_late(
     rec = stored_records(store, unit)
     rec = rec[rec["station_time_fh"] >= at]
     s = aggregate({c: rec[c].to_numpy() for c in sample_columns(store.config)})
-    direct = new_monitor(store.config, store.prior, unit, 1).update(s["station_time_fh"], s["station_dp_pa"])
+    direct = new_monitor(store.config, store.prior, unit, 1).update(
+        s["station_time_fh"], s["station_dp_pa"]
+    )
     np.testing.assert_array_equal(rows.loc[rows["element"] == 1, "time_fh"], direct["time"])
     with pytest.raises(InputError, match="after the current element"):
         pcm_phm.fleet_replace(on_time, unit, 500.0)
@@ -316,7 +327,9 @@ def test_the_plan_lists_the_filters_due_before_the_inspection_with_their_risk(
     status = pcm_phm.fleet_status(stores["batch"]).to_pandas().set_index("unit_id")
     assert set(status["decision"]) <= {"replace_now", "replace_at_inspection", "monitor"}
     now = float(status["data_until_fh"].max())
-    plans = {t: pcm_phm.fleet_plan(stores["batch"], t).to_pandas() for t in (now, now + 150, now + 2000)}
+    plans = {
+        t: pcm_phm.fleet_plan(stores["batch"], t).to_pandas() for t in (now, now + 150, now + 2000)
+    }
     assert len(plans[now]) <= len(plans[now + 150]) <= len(plans[now + 2000]) == 3
     due = set(status.index[status["replace_before_fh"] < now + 150])
     assert set(plans[now + 150]["unit_id"]) >= due
@@ -327,7 +340,9 @@ def test_the_plan_lists_the_filters_due_before_the_inspection_with_their_risk(
                "--json", "-"])  # fmt: skip
     out, err = capsys.readouterr()
     payload = json.loads(out)
-    assert rc == 0 and [r["unit_id"] for r in payload["replace"]] == list(plans[now + 150]["unit_id"])
+    assert rc == 0 and [r["unit_id"] for r in payload["replace"]] == list(
+        plans[now + 150]["unit_id"]
+    )
     assert "filter(s) to replace" in err and payload["units"] == 3
     per_unit = {u: now + 150 for u in status.index} | {"H0001": now}
     by_unit = pcm_phm.fleet_plan(stores["batch"], per_unit).to_pandas()
@@ -352,4 +367,6 @@ def test_cli_fleet_conventions(stores: dict[str, Any], tmp_path: Path,
         main(["fleet", "update", "--store", st, "--workers", "1", "--scheduler", "tcp://h:1"])
     assert main(["fleet", "init", "--store", str(tmp_path / "x"), "--failure-dp", "70",
                  "--dp-unit", "psid"]) == 2  # fmt: skip
-    assert "--train=" in capsys.readouterr().err and not (tmp_path / "x" / "station.sqlite").exists()
+    assert (
+        "--train=" in capsys.readouterr().err and not (tmp_path / "x" / "station.sqlite").exists()
+    )

@@ -32,8 +32,12 @@ def _dump(store: Path) -> dict[str, pd.DataFrame]:
             t: pd.read_sql_query(f"SELECT * FROM {t} ORDER BY unit_id, element{k}", conn).drop(
                 columns=["updated_at", "blob"], errors="ignore"
             )
-            for t, k in (("rows", ", time_fh"), ("blocks", ", time_fh"), ("statuses", ""),
-                         ("states", ""))  # fmt: skip
+            for t, k in (
+                ("rows", ", time_fh"),
+                ("blocks", ", time_fh"),
+                ("statuses", ""),
+                ("states", ""),
+            )  # fmt: skip
         }
 
 

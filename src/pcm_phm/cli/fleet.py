@@ -183,8 +183,13 @@ def register(subparsers: Any) -> None:
         "Dask scheduler address (tcp://host:port); its workers must reach --store",
     )
     p.add_argument("--rebuild", action="store_true", help="replay every element from its records")
-    p.add_argument("--chunk-size", type=int_at_least(1), default=None, metavar="N",
-                   help="elements per worker task and commit (default: about 4 a worker, <= 16)")
+    p.add_argument(
+        "--chunk-size",
+        type=int_at_least(1),
+        default=None,
+        metavar="N",
+        help="elements per worker task and commit (default: about 4 a worker, <= 16)",
+    )
     p.add_argument("--quiet", action="store_true", help="no line per committed chunk")
     _json(p, "the counts and timing")
     p.set_defaults(func=run_update, field_flags=FIELD_FLAGS)

@@ -33,13 +33,13 @@ LABELS = {
 MAX_POINTS = 150  # per trend series (evenly thinned beyond)
 
 CSS = """
-body{font:14px/1.4 system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;color:#222}
+body{font:13px/1.4 system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:0;color:#222}
 header{background:#263238;color:#fff;padding:14px 24px}
 header h1{font-size:20px;margin:0 0 4px}
-main{padding:8px 24px 40px;max-width:1400px}
+main{padding:8px 16px 40px}
 h2{font-size:17px;margin:22px 0 8px;border-bottom:1px solid #ddd;padding-bottom:4px}
 table{border-collapse:collapse;width:100%}
-th,td{padding:4px 8px;border-bottom:1px solid #eee;text-align:right;white-space:nowrap}
+th,td{padding:3px 6px;border-bottom:1px solid #eee;text-align:right;white-space:nowrap}
 th{background:#f5f5f5;position:sticky;top:0;cursor:pointer;user-select:none}
 th.sorted-asc::after{content:" \\25B2"} th.sorted-desc::after{content:" \\25BC"}
 td.l,th.l{text-align:left}
@@ -117,13 +117,17 @@ def _poly(x: Any, y: Any, sx: Any, sy: Any) -> str:
 
 def trend_svg(unit: str, blocks: pd.DataFrame, rows: pd.DataFrame, failure_dp_pa: float,
               status: Any) -> str:  # fmt: skip
-    """The unit's trend: dP [kPa] above, RUL [fh] below, on one flight-hour axis."""
+    """The unit's trend on one flight-hour axis: the monitored dP of every block (dots), the
+    filtered dP (line) and the failure dP [kPa, log scale] above; the RUL median and its 5-95 %
+    band [fh] below; the alarm and ``replace_before`` marked."""
     w, h, left, gap = 720, 250, 56, 22
     top_h = bot_h = (h - 3 * gap) / 2
     t_all = np.r_[blocks["time_fh"].to_numpy(float), rows["time_fh"].to_numpy(float)]
     if t_all.size == 0:
         return '<p class="note">no block yet</p>'
     t0, t1 = float(t_all.min()), float(t_all.max())
+    before = float(status["replace_before_fh"])
+    t1 = max(t1, before) if math.isfinite(before) and before < t1 + 0.5 * (t1 - t0) else t1
     t1 = t1 if t1 > t0 else t0 + 1.0
 
     def sx(t: float) -> float:
@@ -131,10 +135,13 @@ def trend_svg(unit: str, blocks: pd.DataFrame, rows: pd.DataFrame, failure_dp_pa
 
     bt, bz, bh = _thin(blocks["time_fh"].to_numpy(float), blocks["dp_pa"].to_numpy(float) / 1e3,
                        blocks["hi_pa"].to_numpy(float) / 1e3)  # fmt: skip
-    zmax = max([failure_dp_pa / 1e3 * 1.1, *[v for v in bz if math.isfinite(v)]] or [1.0])
+    seen = [v for v in bz if math.isfinite(v) and v > 0]
+    zmax = max([failure_dp_pa / 1e3 * 1.1, *seen])
+    zmin = max(min([*seen, zmax / 10.0]) * 0.8, zmax / 1e3)
 
     def sy1(z: float) -> float:
-        return gap + top_h - min(z, zmax) / zmax * top_h
+        frac = math.log(min(max(z, zmin), zmax) / zmin) / math.log(zmax / zmin)
+        return gap + top_h - frac * top_h
 
     rt, rm, r5, r95 = _thin(*(rows[c].to_numpy(float) for c in
                               ("time_fh", "rul_median_fh", "rul_p05_fh", "rul_p95_fh")))  # fmt: skip
@@ -170,27 +177,37 @@ def trend_svg(unit: str, blocks: pd.DataFrame, rows: pd.DataFrame, failure_dp_pa
         out.append(f'<line x1="{sx(det):.1f}" x2="{sx(det):.1f}" y1="{gap}" y2="{h - gap}" '
                    'stroke="#ef6c00" stroke-dasharray="2 2"/>')  # fmt: skip
         out.append(f'<text x="{sx(det) + 3:.1f}" y="{gap + 10}">alarm {det:,.0f} fh</text>')
-    for label, y0, y1, top in (
-        ("dP [kPa]", gap, gap + top_h, zmax),
-        ("RUL [fh]", 2 * gap + top_h, h - gap, rmax),
+    if math.isfinite(before) and before <= t1:
+        y0 = 2 * gap + top_h
+        out.append(f'<line x1="{sx(before):.1f}" x2="{sx(before):.1f}" y1="{y0}" y2="{h - gap}" '
+                   'stroke="#c62828" stroke-width="1.5"/>')  # fmt: skip
+        out.append(f'<text x="{sx(before) - 120:.1f}" y="{y0 + 10}">replace before '
+                   f"{before:,.0f} fh</text>")  # fmt: skip
+    for label, y0, y1, top, bottom in (
+        ("dP [kPa]", gap, gap + top_h, zmax, zmin),
+        ("RUL [fh]", 2 * gap + top_h, h - gap, rmax, 0.0),
     ):
         out.append(f'<rect x="{left}" y="{y0}" width="{w - left - 10}" height="{y1 - y0:.1f}" '
                    'fill="none" stroke="#bbb"/>')  # fmt: skip
         out.append(f'<text x="4" y="{y0 + 10}">{label}</text><text x="4" y="{y0 + 22}">{top:,.0f}</text>'
-                   f'<text x="4" y="{y1:.1f}">0</text>')  # fmt: skip
+                   f'<text x="4" y="{y1:.1f}">{bottom:,.0f}</text>')  # fmt: skip
     out.append(f'<text x="{left}" y="{h - 4}">{t0:,.0f} fh</text>'
                f'<text x="{w - 60}" y="{h - 4}">{t1:,.0f} fh</text></svg>')  # fmt: skip
     return "".join(out)
 
 
 def sparkline(blocks: pd.DataFrame, failure_dp_pa: float, colour: str) -> str:
-    """A 120 x 24 px line of the monitored dP (0 to the failure dP)."""
+    """A 120 x 24 px line of the monitored dP (log scale, a tenth of the failure dP to it)."""
     (t, z) = _thin(blocks["time_fh"].to_numpy(float), blocks["dp_pa"].to_numpy(float))
     if len(t) < 2:
         return ""
     t0, t1 = float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0
-    pts = _poly(t, z, lambda a: 1 + (a - t0) / (t1 - t0) * 118,
-                lambda b: 23 - min(max(b, 0.0), failure_dp_pa) / failure_dp_pa * 22)  # fmt: skip
+    lo = failure_dp_pa / 10.0
+
+    def y(b: float) -> float:
+        return 23 - math.log10(min(max(b, lo), failure_dp_pa) / lo) * 22
+
+    pts = _poly(t, z, lambda a: 1 + (a - t0) / (t1 - t0) * 118, y)
     return (f'<svg xmlns="http://www.w3.org/2000/svg" width="120" height="24">'
             f'<polyline fill="none" stroke="{colour}" stroke-width="1.3" points="{pts}"/></svg>')  # fmt: skip
 

@@ -39,7 +39,9 @@ def fleet_table(store: Store) -> pd.DataFrame:
             conn,
         )
     df["alarm"] = df["alarm"].fillna(0).astype(bool)
-    df["eol_quantiles_fh"] = [None if q is None else json.loads(q) for q in df["eol_quantiles_fh"]]
+    df["eol_quantiles_fh"] = [
+        json.loads(q) if isinstance(q, str) else None for q in df["eol_quantiles_fh"]
+    ]
     for c in FLEET_COLUMNS:
         if c not in ("unit_id", "decision", "alarm", "element"):
             df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
