@@ -100,9 +100,10 @@ def stores(world: dict[str, Any], tmp_path_factory: pytest.TempPathFactory) -> d
     _init(daily, world)
     _init(batch, world)
     blob_sizes: list[tuple[float, int]] = []
+    held = 0
     for f in world["files"]:
         assert not pcm_phm.fleet_ingest(daily, [f]).rejected
-        pcm_phm.fleet_update(daily)
+        held += pcm_phm.fleet_update(daily).held
         with contextlib.closing(sqlite3.connect(daily / "station.sqlite")) as conn:
             row = conn.execute(
                 "SELECT fed_until_fh, length(blob) FROM states WHERE unit_id = 'H0001'"
@@ -112,15 +113,20 @@ def stores(world: dict[str, Any], tmp_path_factory: pytest.TempPathFactory) -> d
     rep = pcm_phm.fleet_ingest(batch, world["files"])
     assert len(rep.accepted) == len(world["files"]) and not rep.rejected
     pcm_phm.fleet_update(batch)
-    return {"daily": daily, "batch": batch, "blob_sizes": blob_sizes}
+    return {"daily": daily, "batch": batch, "blob_sizes": blob_sizes, "held": held}
 
 
 def test_daily_updates_equal_one_run_over_all_records_to_the_last_digit(
     stores: dict[str, Any], world: dict[str, Any]
 ) -> None:
+    assert stores["held"] > 20  # updates that held samples back (no block closed)
     daily, batch = dump(stores["daily"]), dump(stores["batch"])
-    for table in daily:
+    for table in ("rows", "blocks", "statuses", "flights", "elements"):
         pd.testing.assert_frame_equal(daily[table], batch[table], check_exact=True, obj=table)
+    # the daily store held back the samples after its last block: fed, the states are equal
+    assert pcm_phm.fleet_update(stores["daily"], flush=True).rows == 0
+    pd.testing.assert_frame_equal(dump(stores["daily"])["states"], batch["states"],
+                                  check_exact=True)  # fmt: skip
     saved_daily, saved_batch = monitors(stores["daily"]), monitors(stores["batch"])
     assert sorted(saved_daily) == sorted(saved_batch) and len(saved_daily) == 3
     for key, mon in saved_daily.items():
@@ -148,6 +154,7 @@ def test_daily_updates_equal_one_run_over_all_records_to_the_last_digit(
 
 
 def test_a_rebuild_replays_every_element_to_the_same_state(stores: dict[str, Any]) -> None:
+    pcm_phm.fleet_update(stores["daily"], flush=True)
     before = dump(stores["daily"])
     rep = pcm_phm.fleet_update(stores["daily"], rebuild=True)
     assert rep.elements == 3 and rep.stale == 0

@@ -295,6 +295,9 @@ class UpdateReport:
         Output rows added (one a block) [-].
     stale : int
         Elements left for the next update (their state changed meanwhile) [-].
+    held : int
+        Elements whose new samples close no block yet: held back, their state untouched,
+        their status seen from the latest sample [-].
     executor : str
         Where the work ran.
     elapsed_s : float
@@ -307,6 +310,7 @@ class UpdateReport:
     units: int
     rows: int
     stale: int
+    held: int
     executor: str
     elapsed_s: float
 
@@ -321,6 +325,7 @@ def fleet_update(
     workers: int | None = 1,
     scheduler: str | None = None,
     rebuild: bool = False,
+    flush: bool = False,
     chunk_size: int | None = None,
     progress: bool = False,
 ) -> UpdateReport:
@@ -342,6 +347,8 @@ def fleet_update(
         folder. Same results as in-process.
     rebuild : bool, default False
         Replay every element from its records (after an upgrade of pcm-phm, or to verify).
+    flush : bool, default False
+        Feed the held-back samples now too (no row changes; the saved states catch up).
     chunk_size : int, optional
         Elements sent to a worker and committed together (default: about four chunks a
         worker, at most 16).
@@ -370,8 +377,8 @@ def fleet_update(
     if chunk_size is not None and (not is_integer(chunk_size) or chunk_size < 1):
         raise InputError("chunk_size", chunk_size, "an integer >= 1")
     out = run_update(Store(store), workers=workers, scheduler=scheduler, rebuild=rebuild,
-                     chunk_size=chunk_size, on_commit=show if progress else None)  # fmt: skip
-    return UpdateReport(out["elements"], out["units"], out["rows"], out["stale"],
+                     flush=flush, chunk_size=chunk_size, on_commit=show if progress else None)  # fmt: skip
+    return UpdateReport(out["elements"], out["units"], out["rows"], out["stale"], out["held"],
                         out["executor"], out["elapsed_s"])  # fmt: skip
 
 

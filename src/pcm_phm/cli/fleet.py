@@ -184,6 +184,10 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--rebuild", action="store_true", help="replay every element from its records")
     p.add_argument(
+        "--flush", action="store_true",
+        help="also feed held-back samples (they close no block yet; no row changes)",
+    )  # fmt: skip
+    p.add_argument(
         "--chunk-size",
         type=int_at_least(1),
         default=None,
@@ -325,10 +329,11 @@ def run_update(args: argparse.Namespace) -> int:
     check_new("json", args.json, args.overwrite)
     rep = fleet_update(args.store, workers=args.workers if args.workers else 1,
                        scheduler=args.scheduler, rebuild=args.rebuild,
-                       chunk_size=args.chunk_size, progress=not args.quiet)  # fmt: skip
+                       flush=args.flush, chunk_size=args.chunk_size,
+                       progress=not args.quiet)  # fmt: skip
     print(f"updated {rep.elements} element(s) of {rep.units} unit(s), {rep.rows} row(s), "
-          f"{rep.stale} left for the next update, in {rep.elapsed_s:.1f} s ({rep.executor})",
-          file=human(args))  # fmt: skip
+          f"{rep.held} held back (no block closed), {rep.stale} left for the next update, in "
+          f"{rep.elapsed_s:.1f} s ({rep.executor})", file=human(args))  # fmt: skip
     if args.json:
         write_json(args.json, rep.to_dict())
     return 0

@@ -534,6 +534,16 @@ class Monitor:
             for values in (self._bt, self._bz, self._hi):
                 trim(values)
 
+    @property
+    def quiet_until(self) -> float:
+        """Samples before this time only join the open block: they emit no row until a sample
+        at or after it comes, so a service may hold them back and feed them later with it (the
+        same rows: feeding is chunk-invariant). ``-inf`` before the blocks start."""
+        b = self._blocks
+        if b is None:
+            return -math.inf
+        return b.t0 + (b._k + 1 - 1e-6) * b.block_dt  # margin over BlockAverager._index's 1e-9
+
     # ---------------------------------------------------------------------------------- output
     @property
     def rows(self) -> pd.DataFrame:

@@ -12,6 +12,8 @@ RUL distribution's quantiles, then the monitor forgets them
 (:meth:`~pcm_phm.records.monitor.Monitor.forget_history`); what remains is the particle filter,
 the similarity posterior, the detector's window and the open block. It is pickled
 (:class:`StateCodec`) with the store's prior and the similarity grid left out by reference.
+Samples before the monitor's :attr:`~pcm_phm.records.monitor.Monitor.quiet_until` would only
+join its open block: an update holds them back (the state untouched) until a sample closes it.
 
 The status is the policy of the maintenance study (:mod:`pcm_phm.maintenance.policies`,
 condition-based at risk p) applied now: with F the predicted CDF of the end of life and a the
@@ -27,11 +29,10 @@ import hashlib
 import io
 import math
 import pickle
-import zlib
+import types
 from dataclasses import dataclass
 from typing import Any
 
-import cloudpickle
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
@@ -69,7 +70,7 @@ def new_monitor(config: StationConfig, prior: HIPrior, unit_id: str, element: in
     return Monitor(config.failure_dp_pa, prior, cfg, keep_distributions=True)
 
 
-class _Pickler(cloudpickle.Pickler):
+class _Pickler(pickle.Pickler):
     def __init__(self, file: io.BytesIO, codec: StateCodec) -> None:
         super().__init__(file, protocol=5)
         self._codec = codec
@@ -88,41 +89,54 @@ class _Unpickler(pickle.Unpickler):
 
 
 class StateCodec:
-    """Monitor <-> bytes (zlib-compressed pickle), the store's shared objects left out by name:
-    the prior and its templates, and the similarity grid of (template, speed) pairs, the same
-    for every element (read-only arrays, shared by the monitors loaded in one process)."""
+    """Monitor <-> bytes (a pickle), the store's shared objects left out by name: the prior
+    and its templates, the similarity grid of (template, speed) pairs and its level function
+    (a closure over the templates), the same for every element (read-only; shared by the
+    monitors loaded in one process)."""
 
     def __init__(self, prior: HIPrior) -> None:
         sim = population_filter(prior, 0.0, 1.0)
         k, speed = np.array(sim._k), np.array(sim._speed)
         for a in (k, speed):
             a.flags.writeable = False
+        self._level = sim._level
         self.shared: dict[str, Any] = {
             "prior": prior, "templates": prior.templates, "sim_k": k, "sim_speed": speed,
+            "sim_level": self._level,
         }  # fmt: skip
-        self._ids = {id(prior): "prior", id(prior.templates): "templates"}
+        self._ids = {
+            id(prior): "prior",
+            id(prior.templates): "templates",
+            id(self._level): "sim_level",
+        }
         self._arrays = (("sim_k", k), ("sim_speed", speed))
 
     def key_of(self, obj: Any) -> str | None:
-        """The shared name of ``obj`` (by identity, or by content for the grid), else None."""
+        """The shared name of ``obj`` (by identity, or by content for the grid and the level
+        function), else None."""
         key = self._ids.get(id(obj))
-        if key is not None or type(obj) is not np.ndarray:
+        if key is not None:
             return key
-        for name, ref in self._arrays:
-            if obj is ref or (obj.shape == ref.shape and obj.dtype == ref.dtype
-                              and np.array_equal(obj, ref)):  # fmt: skip
-                return name
+        if type(obj) is np.ndarray:
+            for name, ref in self._arrays:
+                if obj.shape == ref.shape and obj.dtype == ref.dtype and np.array_equal(obj, ref):
+                    return name
+        elif type(obj) is types.FunctionType and obj.__code__ is self._level.__code__:
+            cells = obj.__closure__ or ()
+            if all(a.cell_contents is b.cell_contents
+                   for a, b in zip(cells, self._level.__closure__ or (), strict=True)):  # fmt: skip
+                return "sim_level"
         return None
 
     def dumps(self, monitor: Monitor) -> bytes:
         """The monitor's state as bytes."""
         buf = io.BytesIO()
         _Pickler(buf, self).dump(monitor)
-        return zlib.compress(buf.getvalue(), 1)
+        return buf.getvalue()
 
     def loads(self, blob: bytes) -> Monitor:
         """The monitor saved by :meth:`dumps`."""
-        monitor = _Unpickler(io.BytesIO(zlib.decompress(blob)), self).load()
+        monitor = _Unpickler(io.BytesIO(blob), self).load()
         assert isinstance(monitor, Monitor)
         return monitor
 
@@ -186,13 +200,14 @@ def conditional_risk(quantiles: FloatArray, now: float, until: float) -> float:
 
 
 def status_of(
-    monitor: Monitor | None,
+    times: tuple[float, float] | None,
     last_row: dict[str, Any] | None,
     quantiles: FloatArray | None,
     data_until: float,
     config: StationConfig,
 ) -> dict[str, Any]:
-    """A unit's status from its current element's monitor, last row and EoL quantiles."""
+    """A unit's status from its current element's (detection time, failed time) [fh], last
+    row and end-of-life quantiles, seen from its latest sample ``data_until`` [fh]."""
     nan = math.nan
     out: dict[str, Any] = {
         "time_fh": nan, "data_until_fh": data_until, "alarm": False, "confidence": nan,
@@ -201,8 +216,9 @@ def status_of(
         "risk_next_inspection": nan, "decision": "no_data", "detection_time_fh": nan,
         "failed_time_fh": nan, "eol_quantiles_fh": None,
     }  # fmt: skip
-    if monitor is None or last_row is None:
+    if times is None or last_row is None:
         return out
+    detection, failed = (float(v) for v in times)
     out.update(
         time_fh=float(last_row["time"]), alarm=bool(last_row["alarm"]),
         confidence=float(last_row["confidence"]), rul_mean_fh=float(last_row["rul_mean"]),
@@ -210,9 +226,9 @@ def status_of(
         rul_p95_fh=float(last_row["rul_p95"]),
         rul_censored_fraction=float(last_row["rul_censored"]),
         replace_before_fh=float(last_row["time"]) + float(last_row["rul_p05"]),
-        detection_time_fh=float(monitor.detection_time), failed_time_fh=float(monitor.failed_time),
+        detection_time_fh=detection, failed_time_fh=failed,
     )  # fmt: skip
-    if math.isfinite(monitor.failed_time):
+    if math.isfinite(failed):
         out["decision"] = "replace_now"
         out["risk_next_check"] = out["risk_next_inspection"] = 1.0
     elif quantiles is not None and math.isfinite(out["rul_median_fh"]):

@@ -62,8 +62,8 @@ CREATE TABLE IF NOT EXISTS flights (
     PRIMARY KEY (unit_id, flight_id));
 CREATE TABLE IF NOT EXISTS states (
     unit_id TEXT NOT NULL, element INTEGER NOT NULL, version INTEGER NOT NULL,
-    fed_part_id INTEGER NOT NULL, fed_until_fh REAL, blocks_until_fh REAL, blob BLOB,
-    package_version TEXT NOT NULL, PRIMARY KEY (unit_id, element));
+    fed_part_id INTEGER NOT NULL, fed_until_fh REAL, blocks_until_fh REAL, quiet_until_fh REAL,
+    blob BLOB, package_version TEXT NOT NULL, PRIMARY KEY (unit_id, element));
 CREATE TABLE IF NOT EXISTS statuses (
     unit_id TEXT PRIMARY KEY, element INTEGER NOT NULL, installed_at_fh REAL, time_fh REAL,
     data_until_fh REAL, alarm INTEGER, confidence REAL, rul_mean_fh REAL, rul_median_fh REAL,

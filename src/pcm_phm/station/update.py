@@ -91,7 +91,9 @@ def read_samples(
     root: str, paths: list[str], cols: list[str], lo: float, hi: float
 ) -> pd.DataFrame:
     """The samples of the parts ``paths`` with ``lo < time < hi``, in time order (one per time)."""
-    parts = [pq.read_table(f"{root}/{path}", columns=cols) for path in paths]
+    parts = [
+        pq.ParquetFile(f"{root}/{path}").read(columns=cols, use_threads=False) for path in paths
+    ]
     arrays = {
         c: np.concatenate([np.asarray(t.column(c).to_numpy(), dtype=float) for t in parts])
         if parts
@@ -141,10 +143,11 @@ def run_element(plan: UpdatePlan, work: dict[str, Any]) -> dict[str, Any]:
                 quantiles = eol_quantiles(adv.last_distribution)
     status = None
     if work["current"]:
+        times = None if monitor is None else (monitor.detection_time, monitor.failed_time)
         if last is None and not rebuild:  # no new row: the stored prediction, seen from now
-            last, quantiles = _stored_prediction(conn, unit, element)
-        status = status_of(monitor, last, quantiles, math.nan if fed_until is None else fed_until,
-                           plan.station)  # fmt: skip
+            last, quantiles, _ = _stored_prediction(conn, unit, element)
+        data_until = math.nan if fed_until is None else float(fed_until)
+        status = status_of(times, last, quantiles, data_until, plan.station)
     parts = [pid for pid, _ in work["parts"]]
     return {
         **out, "stale": False, "rebuild": rebuild,
@@ -153,52 +156,70 @@ def run_element(plan: UpdatePlan, work: dict[str, Any]) -> dict[str, Any]:
         "fed_until_fh": fed_until, "blocks_until_fh": None if blocks_until == -math.inf else blocks_until,
         "rows": [tuple(r) for r in rows.itertuples(index=False)] if len(rows) else [],
         "blocks": [tuple(r) for r in blocks.itertuples(index=False)] if len(blocks) else [],
+        "quiet_until_fh": None if monitor is None else _finite(monitor.quiet_until),
         "status": status, "installed_at_fh": work["installed_at_fh"],
         "removed_at_fh": work["removed_at_fh"],
     }  # fmt: skip
 
 
-def _stored_prediction(conn: sqlite3.Connection, unit: str, element: int) -> tuple[Any, Any]:
+def _finite(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def _stored_prediction(conn: sqlite3.Connection, unit: str, element: int) -> tuple[Any, Any, Any]:
+    """The unit's stored status as (last row, EoL quantiles, (detection, failed) times)."""
     r = conn.execute(
         "SELECT time_fh, alarm, confidence, rul_mean_fh, rul_median_fh, rul_p05_fh, rul_p95_fh, "
-        "rul_censored_fraction, eol_quantiles_fh FROM statuses WHERE unit_id = ? AND element = ?",
+        "rul_censored_fraction, eol_quantiles_fh, detection_time_fh, failed_time_fh "
+        "FROM statuses WHERE unit_id = ? AND element = ?",
         (unit, element),
     ).fetchone()
     if r is None or r[0] is None:
-        return None, None
+        return None, None, None
     nan = math.nan
     keys = ("time", "alarm", "confidence", "rul_mean", "rul_median", "rul_p05", "rul_p95",
             "rul_censored")  # fmt: skip
     last = {k: (nan if v is None else v) for k, v in zip(keys, r[:8], strict=True)}
-    return last, None if r[8] is None else np.asarray(json.loads(r[8]), dtype=float)
+    quantiles = None if r[8] is None else np.asarray(json.loads(r[8]), dtype=float)
+    return last, quantiles, tuple(nan if v is None else float(v) for v in r[9:11])
 
 
-def plan_work(store: Store, conn: sqlite3.Connection, rebuild: bool) -> list[dict[str, Any]]:
-    """The elements with something to do, with what each must read."""
+def plan_work(
+    store: Store, conn: sqlite3.Connection, rebuild: bool, flush: bool = False
+) -> tuple[list[dict[str, Any]], list[tuple[str, int, float]]]:
+    """The elements with something to do, with what each must read; and the elements whose
+    new samples all come before their monitor's ``quiet_until`` (held back, unless ``flush``):
+    (unit, element, latest sample [fh])."""
     elements = conn.execute(
         "SELECT e.unit_id, e.element, e.installed_at_fh, e.removed_at_fh, "
         "COALESCE(s.version, 0), COALESCE(s.fed_part_id, 0), s.fed_until_fh, s.blocks_until_fh, "
-        "e.element = (SELECT MAX(element) FROM elements x WHERE x.unit_id = e.unit_id) "
+        "e.element = (SELECT MAX(element) FROM elements x WHERE x.unit_id = e.unit_id), "
+        "s.quiet_until_fh, s.blob IS NOT NULL "
         "FROM elements e LEFT JOIN states s ON s.unit_id = e.unit_id AND s.element = e.element "
         "ORDER BY e.unit_id, e.element"
     ).fetchall()
-    work = []
-    for unit, element, inst, rem, version, fed_part, fed_until, blocks_until, current in elements:
+    work, held = [], []
+    for (unit, element, inst, rem, version, fed_part, fed_until, blocks_until, current,
+         quiet, started) in elements:  # fmt: skip
         redo = rebuild or (rem is not None and fed_until is not None and fed_until >= rem)
         parts = conn.execute(
-            "SELECT part_id, path FROM parts WHERE unit_id = ? AND part_id > ? "
+            "SELECT part_id, path, t_last FROM parts WHERE unit_id = ? AND part_id > ? "
             "AND (? IS NULL OR t_last >= ?) AND (? IS NULL OR t_first < ?) ORDER BY part_id",
             (unit, 0 if redo else fed_part, inst, inst, rem, rem),
         ).fetchall()
         if not parts and not redo:
             continue
+        latest = max(float(p[2]) for p in parts) if parts else math.nan
+        if not (redo or flush) and started and quiet is not None and latest < quiet:
+            held.append((unit, int(element), latest))  # no block closes: nothing to compute
+            continue
         work.append({
             "unit_id": unit, "element": int(element), "installed_at_fh": inst, "removed_at_fh": rem,
             "version": int(version), "fed_part_id": int(fed_part), "fed_until_fh": fed_until,
             "blocks_until_fh": blocks_until, "current": bool(current), "rebuild": bool(redo),
-            "parts": [(int(p), str(path)) for p, path in parts],
+            "parts": [(int(p), str(path)) for p, path, _ in parts],
         })  # fmt: skip
-    return work
+    return work, held
 
 
 STATUS_COLUMNS = (
@@ -235,9 +256,9 @@ def commit(store: Store, conn: sqlite3.Connection, results: list[dict[str, Any]]
                     conn.execute(f"DELETE FROM {table} WHERE unit_id = ? AND element = ?",
                                  (unit, element))  # fmt: skip
             conn.execute(
-                "INSERT OR REPLACE INTO states VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT OR REPLACE INTO states VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (unit, element, r["version"] + 1, r["fed_part_id"], r["fed_until_fh"],
-                 r["blocks_until_fh"], r["blob"], __version__),
+                 r["blocks_until_fh"], r["quiet_until_fh"], r["blob"], __version__),
             )  # fmt: skip
             conn.executemany(
                 "INSERT OR REPLACE INTO rows VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
@@ -259,12 +280,34 @@ def commit(store: Store, conn: sqlite3.Connection, results: list[dict[str, Any]]
     return counts
 
 
+def refresh_held(store: Store, conn: sqlite3.Connection, held: list[tuple[str, int, float]]) -> int:
+    """The statuses of held-back current elements, seen from their latest sample (their
+    prediction unchanged, their risks and decision from now); one transaction."""
+    n = 0
+    with store.transaction(conn):
+        for unit, element, latest in held:
+            cur = conn.execute("SELECT element FROM statuses WHERE unit_id = ?", (unit,)).fetchone()
+            if cur is None or int(cur[0]) != element:
+                continue  # an old element: no status
+            last, quantiles, times = _stored_prediction(conn, unit, element)
+            s = status_of(times, last, quantiles, latest, store.config)
+            conn.execute(
+                "UPDATE statuses SET data_until_fh = ?, risk_next_check = ?, "
+                "risk_next_inspection = ?, decision = ?, updated_at = ? WHERE unit_id = ?",
+                (latest, _sql(s["risk_next_check"]), _sql(s["risk_next_inspection"]),
+                 s["decision"] if last is not None else "no_data", now_iso(), unit),
+            )  # fmt: skip
+            n += 1
+    return n
+
+
 def run_update(
     store: Store,
     *,
     workers: int | None = 1,
     scheduler: str | None = None,
     rebuild: bool = False,
+    flush: bool = False,
     chunk_size: int | None = None,
     on_commit: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
@@ -274,7 +317,8 @@ def run_update(
     t0 = time.perf_counter()
     executor = make_executor(workers=workers, scheduler=scheduler)
     with store.update_lock(), contextlib.closing(store.connect()) as conn:
-        work = plan_work(store, conn, rebuild)
+        work, held = plan_work(store, conn, rebuild, flush)
+        n_held = refresh_held(store, conn, held) if held else 0
         tasks = [Task(i, KIND, w) for i, w in enumerate(work)]
         plan = UpdatePlan(str(store.root), store.config, store.prior, tasks)
         n_workers = 1 if workers is None and scheduler is None else (workers or 8)
@@ -293,6 +337,7 @@ def run_update(
                 on_commit(counts)
     return {
         **totals, "planned": len(tasks), "units": len({w["unit_id"] for w in work}),
+        "held": len(held), "held_statuses": n_held,
         "executor": executor.describe(), "plan_s": t_plan,
         "elapsed_s": time.perf_counter() - t0,
     }  # fmt: skip
