@@ -45,6 +45,7 @@ LAYERS: tuple[str, ...] = (
     "studies",  # the chain under changed inputs: fault study, sensor study
     "maintenance",  # decisions
     "records",  # recorded data, online Monitor, PHME20
+    "station",  # the fleet ground station: store, ingest, update, plan, dashboard
     "report",  # figures, HTML report
     "study",  # the whole chain
     "api",  # the public Python API
