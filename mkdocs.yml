@@ -27,6 +27,7 @@ nav:
       - Python API: api.md
       - Missions: missions.md
       - Faults: faults.md
+      - Fleet ground station: station.md
   - Tutorial: tutorial.md
   - How-to:
       - Add a feature: howto/feature.md
