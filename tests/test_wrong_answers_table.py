@@ -222,9 +222,9 @@ def test_no_scale_flag_on_consistent_runs(tmp_path: Path) -> None:
 
 def test_no_scale_flag_on_the_phme20_validation_runs() -> None:
     """Real recordings at their stated units: none of the validation runs is flagged."""
-    from pcm_phm.api.records import _healthy_span
     from pcm_phm.records.assess import AssessConfig, learn_prior
     from pcm_phm.records.checks import scale_flags
+    from pcm_phm.records.monitor import baseline_span
     from pcm_phm.records.phme20 import find_data_dir
     from pcm_phm.records.readers import load_phme20
 
@@ -233,7 +233,7 @@ def test_no_scale_flag_on_the_phme20_validation_runs() -> None:
     prior = learn_prior(data.training, data.failure_dp_pa, config)
     train_dt = float(np.median([np.median(np.diff(r.time)) for r in data.training]))
     for run in data.validation:
-        span = _healthy_span(run, config, prior)
+        span = baseline_span(config, prior.lives, prior.block_dt)
         assert scale_flags(run, data.failure_dp_pa, span, prior, train_dt) == [], run.name
 
 

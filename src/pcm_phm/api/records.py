@@ -265,12 +265,11 @@ def assess(
     )  # fmt: skip
 
     def seconds(v: float | None) -> float | None:  # a duration in time_unit -> [s]
-        return None if v is None or not is_number(v) or s_per_in == 1.0 else float(v) * s_per_in
+        return v if v is None or not is_number(v) or s_per_in == 1.0 else float(v) * s_per_in
 
     config = AssessConfig(
-        n_particles=particles, seed=seed, predict_every=seconds(predict_every) or predict_every,
-        baseline=baseline, baseline_span=seconds(baseline_span) or baseline_span,
-        block_dt=seconds(block_dt) or block_dt,
+        n_particles=particles, seed=seed, predict_every=seconds(predict_every), baseline=baseline,
+        baseline_span=seconds(baseline_span), block_dt=seconds(block_dt),
     )  # fmt: skip
     failure_pa = float(dp_to_pa(float(failure_dp), unit))
     runs = _in_seconds(read_runs([Path(f) for f in files], spec), s_per_in)
@@ -303,9 +302,7 @@ def assess(
         detection[run.name] = float(res.detection_time) / s_per_out
         failed[run.name] = float(res.failed_time) / s_per_out
         flags[run.name] = dict(res.flagged)
-        for flag in scale_flags(
-            run, failure_pa, _healthy_span(run, config, prior), prior, train_dt
-        ):
+        for flag in scale_flags(run, failure_pa, res.baseline_span, prior, train_dt):
             flags[run.name][flag.key] = 1
             warnings.warn(f"{run.name}: {flag.message}", UserWarning, stacklevel=2)
         df = res.to_pandas()
@@ -363,22 +360,6 @@ def _in_seconds(runs: list[Any], s_per_unit: float) -> list[Any]:
     from dataclasses import replace
 
     return runs if s_per_unit == 1.0 else [replace(r, time=r.time * s_per_unit) for r in runs]
-
-
-def _healthy_span(run: Any, config: Any, prior: Any) -> float:
-    """The Monitor's healthy baseline span [s] (:class:`~pcm_phm.records.monitor.Monitor`)."""
-    import numpy as np
-
-    from pcm_phm.records.monitor import BASELINE_LIFE_FRACTION, DEFAULT_BASELINE_BLOCKS
-
-    if config.baseline_span is not None:
-        return float(config.baseline_span)
-    if prior is not None and np.size(prior.lives):
-        return BASELINE_LIFE_FRACTION * float(np.min(prior.lives))
-    dt = config.block_dt
-    if dt is None:
-        dt = 10.0 * float(np.median(np.diff(run.time))) if run.time.size > 1 else 1.0
-    return DEFAULT_BASELINE_BLOCKS * float(dt)
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,7 @@ UNITS: dict[str, tuple[float, Dims]] = {
     "ft": (0.3048, _M),
     "s": (1.0, _S),
     "ms": (1e-3, _S),
+    "us": (1e-6, _S),
     "min": (60.0, _S),
     "h": (3600.0, _S),
     "K": (1.0, _K),

@@ -73,6 +73,7 @@ class RunAssessment:
     flagged: dict[str, int] = field(default_factory=dict)
     blocks: Blocks | None = field(default=None, repr=False)
     hi_estimate_pa: FloatArray | None = field(default=None, repr=False)
+    baseline_span: float = math.nan
 
     def to_pandas(self) -> pd.DataFrame:
         """The output rows (:data:`~pcm_phm.records.monitor.OUTPUT_COLUMNS`)."""
@@ -157,6 +158,7 @@ def assess_run(
         flagged=mon.flagged,
         blocks=mon.blocks,
         hi_estimate_pa=mon.hi_estimate_pa,
+        baseline_span=mon.baseline_span,
     )
 
 

@@ -25,11 +25,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from pcm_phm.errors import InputError
+from pcm_phm.physics.units import UNITS
 from pcm_phm.records.hi_model import HIPrior
 from pcm_phm.records.readers import RecordedRun
 
-TIME_UNITS: dict[str, float] = {"us": 1e-6, "ms": 1e-3, "s": 1.0, "min": 60.0, "h": 3600.0}
-"""Time units of a recorded run's time column: seconds per unit."""
+TIME_UNITS: dict[str, float] = {u: UNITS[u][0] for u in ("us", "ms", "s", "min", "h")}
+"""Time units of a recorded run's time column: seconds per unit (from
+:data:`pcm_phm.physics.units.UNITS`)."""
 
 TIME_ALIASES: dict[str, str] = {
     "µs": "us", "sec": "s", "secs": "s", "second": "s", "seconds": "s", "minute": "min",

@@ -381,12 +381,7 @@ class Monitor:
             ref = self.prior.reference_flow
         self._blocks = BlockAverager(dt, self.t0, cfg.min_flow_fraction, ref)
         lives = self.prior.lives if self.prior is not None else np.zeros(0)
-        if cfg.baseline_span is not None:
-            span = float(cfg.baseline_span)
-        elif lives.size:
-            span = BASELINE_LIFE_FRACTION * float(lives.min())
-        else:
-            span = DEFAULT_BASELINE_BLOCKS * dt
+        span = baseline_span(cfg, lives, dt)
         self._base_needed_until = self.t0 + span
         self._life_scale = float(lives.max()) if lives.size else span / BASELINE_LIFE_FRACTION
         if cfg.baseline == "train":
@@ -568,6 +563,12 @@ class Monitor:
         return tuple(self._dists)
 
     @property
+    def baseline_span(self) -> float:
+        """The healthy in-run baseline span [time unit] (:func:`baseline_span`; NaN before the
+        first sample)."""
+        return self._base_needed_until - self.t0
+
+    @property
     def flagged(self) -> dict[str, int]:
         """Samples left out of the blocks so far: ``dropouts`` (readings of 0), ``stuck``
         (repeated readings), ``outliers`` (spikes), ``locked_out`` (outside the temperature
@@ -588,6 +589,17 @@ class Monitor:
         """The particle filter's own RUL distribution of each row when the prediction is pooled
         with the training runs' similarity posterior (None otherwise, or when not kept)."""
         return tuple(self._physics_dists)
+
+
+def baseline_span(config: AssessConfig, lives: FloatArray, block_dt: float) -> float:
+    """The healthy in-run baseline span [time unit]: ``config.baseline_span`` if given, else
+    :data:`BASELINE_LIFE_FRACTION` of the shortest training life, else
+    :data:`DEFAULT_BASELINE_BLOCKS` blocks of ``block_dt``."""
+    if config.baseline_span is not None:
+        return float(config.baseline_span)
+    if np.size(lives):
+        return BASELINE_LIFE_FRACTION * float(np.min(lives))
+    return DEFAULT_BASELINE_BLOCKS * float(block_dt)
 
 
 def _clipped(dist: RULDistribution, t: float, horizon: float) -> RULDistribution:
