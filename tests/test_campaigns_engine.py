@@ -414,54 +414,6 @@ def test_unreachable_scheduler_is_a_clear_input_error():
         list(executor.run(ToyPlan(n_tasks=1), [ChunkSpec(0, 0, 1)]))
 
 
-@pytest.fixture(scope="module")
-def dask_cluster(tmp_path_factory):
-    """A real scheduler and two single-threaded worker processes on 127.0.0.1."""
-    dask = Path(sys.executable).with_name("dask")
-    if not dask.exists():
-        pytest.skip(f"no dask executable beside {sys.executable}")
-    folder = tmp_path_factory.mktemp("dask")
-    scheduler_file = folder / "scheduler.json"
-    log = open(folder / "cluster.log", "wb")  # noqa: SIM115 - closed in the finaliser
-    procs: list[subprocess.Popen] = []
-
-    def start(*args: str) -> None:
-        procs.append(
-            subprocess.Popen(
-                [str(dask), *args], stdout=log, stderr=subprocess.STDOUT, start_new_session=True
-            )
-        )
-
-    try:
-        start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-              "--scheduler-file", str(scheduler_file))  # fmt: skip
-        deadline = time.monotonic() + 60.0
-        address = None
-        while address is None and time.monotonic() < deadline:
-            try:  # the scheduler may still be writing the file
-                address = json.loads(scheduler_file.read_text())["address"]
-            except (FileNotFoundError, json.JSONDecodeError, KeyError):
-                time.sleep(0.1)
-        assert address is not None, "the dask scheduler did not start"
-        start("worker", address, "--host", "127.0.0.1", "--nworkers", "2", "--nthreads", "1",
-              "--no-dashboard", "--memory-limit", "0", "--local-directory", str(folder))  # fmt: skip
-        from distributed import Client
-
-        with Client(address, timeout=30, set_as_default=False) as client:
-            client.wait_for_workers(2, timeout=60)
-        yield address
-    finally:
-        for proc in reversed(procs):  # workers first, then the scheduler
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=5)
-        log.close()
-
-
 def test_dask_cluster_build_equals_local_build(tmp_path, dask_cluster):
     plan = ToyPlan(n_tasks=14)
     local = build_database(plan, tmp_path / "local", workers=2, chunk_size=3, quiet=True)

@@ -4,15 +4,8 @@ pair gives the in-process result, to the last digit."""
 from __future__ import annotations
 
 import contextlib
-import json
-import os
 import shutil
-import signal
 import sqlite3
-import subprocess
-import sys
-import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -54,53 +47,6 @@ def ingested(tmp_path_factory: pytest.TempPathFactory) -> Path:
                        units=[u.unit_id for u in fleet], particles=200)  # fmt: skip
     assert len(pcm_phm.fleet_ingest(store, files).accepted) == len(files)
     return store
-
-
-@pytest.fixture(scope="module")
-def dask_cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    """A real scheduler and two single-threaded worker processes on 127.0.0.1 (the pattern of
-    tests/test_campaigns_engine.py), importing this pcm_phm."""
-    dask = Path(sys.executable).with_name("dask")
-    if not dask.exists():
-        pytest.skip(f"no dask executable beside {sys.executable}")
-    folder = tmp_path_factory.mktemp("dask")
-    scheduler_file = folder / "scheduler.json"
-    log = open(folder / "cluster.log", "wb")  # noqa: SIM115 - closed in the finaliser
-    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    procs: list[subprocess.Popen[bytes]] = []
-
-    def start(*args: str) -> None:
-        procs.append(subprocess.Popen([str(dask), *args], stdout=log, stderr=subprocess.STDOUT,
-                                      start_new_session=True, env=env))  # fmt: skip
-
-    try:
-        start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-              "--scheduler-file", str(scheduler_file))  # fmt: skip
-        deadline = time.monotonic() + 60.0
-        address = None
-        while address is None and time.monotonic() < deadline:
-            try:
-                address = json.loads(scheduler_file.read_text())["address"]
-            except (FileNotFoundError, json.JSONDecodeError, KeyError):
-                time.sleep(0.1)
-        assert address is not None, "the dask scheduler did not start"
-        start("worker", address, "--host", "127.0.0.1", "--nworkers", "2", "--nthreads", "1",
-              "--no-dashboard", "--memory-limit", "0", "--local-directory", str(folder))  # fmt: skip
-        from distributed import Client
-
-        with Client(address, timeout=30, set_as_default=False) as client:
-            client.wait_for_workers(2, timeout=60)
-        yield address
-    finally:
-        for proc in reversed(procs):  # workers first, then the scheduler
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=5)
-        log.close()
 
 
 def _run(ingested: Path, target: Path, **kw: Any) -> dict[str, pd.DataFrame]:
