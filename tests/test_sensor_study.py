@@ -203,3 +203,62 @@ def test_the_recommendation_is_the_cheapest_sensor_that_meets_the_goals() -> Non
     assert not none["meets_goals"] and none["missed_by"] == pytest.approx(
         {"detection_degradation_median": 0.05, "ra_lambda": 0.10}
     )
+
+
+def test_a_zero_trim_cancels_the_zero_at_the_trim_and_leaves_the_rest() -> None:
+    from dataclasses import replace
+
+    from pcm_phm.studies.sensor_study import TRIM_DURATION_S, with_datasheet_terms, with_dp_sensor
+
+    base = default_params().sensors.dp_hp_filter
+    rec = _fleet(400)
+    thermal = replace(base, thermal_zero_fs_per_c=2e-4)
+    raw = with_datasheet_terms(rec, thermal, "history_id", 0, hours_column="time_fh")
+    e_raw = (raw["dp_hp_filter_pa"] - rec["dp_hp_filter_pa"]).to_numpy().reshape(-1, 3)
+    # trimmed at 25 degC, read at 25 / 85 / 25: the thermal zero between trim and record stays,
+    # the same unit's coefficient (its draws as without the trim), plus a bow and the trim's noise
+    at25 = rec.assign(ambient_c=25.0)
+    t25 = with_datasheet_terms(at25, thermal, "history_id", 0, "time_fh", trim_column="ambient_c")
+    own = with_datasheet_terms(rec, thermal, "history_id", 0, "time_fh", trim_column="t_oil_c")
+    e25 = (t25["dp_hp_filter_pa"] - rec["dp_hp_filter_pa"]).to_numpy().reshape(-1, 3)
+    e_own = (own["dp_hp_filter_pa"] - rec["dp_hp_filter_pa"]).to_numpy().reshape(-1, 3)
+    assert np.allclose(e25 - e_own, e_raw, atol=1e-6)
+    # trimmed at its own temperature a unit's error is its bow at 30 kPa plus one trim noise a
+    # flight: the bow ±accuracy_fs (±2σ) x FS x 4u(1 - u), the same at every record
+    u = 3.0e4 / base.span
+    bow_std = 0.5 * base.accuracy_fs * base.span * 4.0 * u * (1.0 - u)
+    trim_std = base.noise_std / np.sqrt(base.rate_hz * TRIM_DURATION_S)
+    assert e_own.mean(axis=1).std() == pytest.approx(
+        np.hypot(bow_std, trim_std / np.sqrt(3)), rel=0.12
+    )
+    assert (e_own - e_own.mean(axis=1, keepdims=True)).std() == pytest.approx(
+        trim_std * np.sqrt(2.0 / 3.0), rel=0.12
+    )
+    # a drift accumulated over the flight hours cancels at each flight's trim
+    drift = replace(base, drift_fs_per_1000h=2e-3)
+    d_own = with_datasheet_terms(rec, drift, "history_id", 0, "time_fh", trim_column="t_oil_c")
+    assert np.allclose(d_own["dp_hp_filter_pa"], own["dp_hp_filter_pa"])
+    # the trim removes the unit's offset (with_dp_sensor), the window's noise stays
+    rng = np.random.default_rng(5)
+    off = np.repeat(rng.normal(0.0, base.offset_std, 400), 3)
+    noisy = rec.assign(
+        dp_hp_filter_pa=rec["dp_hp_filter_pa"] + off + rng.normal(0.0, 10.0, off.size)
+    )
+    trimmed = with_dp_sensor(noisy, base, base, "history_id", zero_trim=True)
+    err = (trimmed["dp_hp_filter_pa"] - rec["true_dp_hp_filter_pa"]).to_numpy()
+    assert np.abs(err).max() < 60.0 and np.abs(noisy["dp_hp_filter_pa"] - 3.0e4).max() > 1000.0
+    with pytest.raises(InputError, match="ambient_c"):
+        with_datasheet_terms(rec, thermal, "history_id", 0, trim_column="ambient_c")
+
+
+def test_procedures_parse_and_a_bad_one_names_the_allowed() -> None:
+    from pcm_phm.studies.sensor_study import parse_procedure, procedure_label
+
+    assert parse_procedure("all") == (None, False)
+    assert parse_procedure("ground_run+zero_trim") == ("ground_run", True)
+    assert procedure_label("ground_run", True) == "ground_run+zero_trim"
+    for bad in ("hover", "all+trim", "ground_run+zero_trim+x"):
+        with pytest.raises(InputError, match="procedures.*zero_trim"):
+            parse_procedure(bad)
+    with pytest.raises(InputError, match="in_flight"):
+        parse_procedure("in_flight", {"ground_run"})

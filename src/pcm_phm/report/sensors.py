@@ -47,9 +47,10 @@ def _recommendation(rec: Mapping[str, Any]) -> str:
     goals = rec.get("goals") or {}
     det, ra = goals.get("detection_degradation_median"), goals.get("ra_lambda")
     what = f"detection below {det:g} of critical, RA at the λ points ≥ {ra:g}"
+    how = f", read {rec['procedure']}" if rec.get("procedure") else ""
     where = (
         f"{rec['sensor']}, 0–{float(rec['range_pa']) / 1e5:g} bar (total error band "
-        f"{float(rec['teb_pct_fs']):.3g} % FS)"
+        f"{float(rec['teb_pct_fs']):.3g} % FS){how}"
         if rec.get("sensor") is not None
         else "—"
     )
@@ -82,7 +83,8 @@ def sensor_context(root: Path) -> dict[str, Any] | None:
     if data is None or not isinstance(data["rows"], list):
         return None
     rows = []
-    for r in sorted(data["rows"], key=lambda r: (str(r["feature"]), _teb(r))):
+    order = lambda r: (str(r["feature"]), _teb(r), str(r.get("procedure", "all")))  # noqa: E731
+    for r in sorted(data["rows"], key=order):
         rows.append(
             {
                 "feature": r["feature"],
@@ -90,6 +92,7 @@ def sensor_context(root: Path) -> dict[str, Any] | None:
                 "accuracy": f"{r['accuracy_pct_fs']:g}",
                 "teb": f"{_teb(r):.3g}",
                 "range": f"{float(r.get('range_bar', 10.0)):g}",
+                "procedure": str(r.get("procedure", "all")),
                 "offset": f"{r['offset_std_pa']:.0f}",
                 "base": r["accuracy_fs"] == data.get("base_accuracy_fs")
                 and not r.get("sensor_class"),
@@ -103,7 +106,28 @@ def sensor_context(root: Path) -> dict[str, Any] | None:
         "base_pct": 100.0 * float(data.get("base_accuracy_fs") or 0.0),
         "verdicts": _verdict(list(data["rows"])),
         "recommendations": [_recommendation(r) for r in data.get("recommendations") or []],
+        "held_out": _held_out(root),
     }
+
+
+def _held_out(root: Path) -> list[str]:
+    """One sentence per feature: its recommended sensor on the evaluation fleet
+    (``sensor_evaluation.json``; none when the study has not read it)."""
+    data = optional_json(root / "sensor_evaluation.json", "rows")
+    out = []
+    for r in (data or {}).get("rows") or []:
+        det, ra = r.get("detection_degradation_median"), r.get("ra_lambda")
+        fa, fa_up = r.get("false_alarm_rate"), r.get("false_alarm_rate_upper95")
+        if not all(isinstance(v, int | float) for v in (det, ra, fa, fa_up)):
+            continue
+        lo, hi = (r.get("ra_lambda_ci") or [float("nan")] * 2)[:2]
+        out.append(
+            f"{r['feature']} on the held-out evaluation fleet with {_label(r)}, "
+            f"0–{float(r['range_bar']):g} bar, read {r.get('procedure', 'all')}: detection at a "
+            f"degradation of {det:.3f}, RA at the λ points {ra:.3f} [{lo:.3f}, {hi:.3f}], "
+            f"false alarms {fa:.3f} (upper 95 % {fa_up:.3f})."
+        )
+    return out
 
 
 def envelope_context(root: Path) -> dict[str, Any] | None:

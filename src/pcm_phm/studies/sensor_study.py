@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -46,14 +46,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pcm_phm.campaigns.plans import MONITORING_POINTS
 from pcm_phm.errors import InputError, is_number
 from pcm_phm.features import FeatureModel
 from pcm_phm.features.model import with_features
 from pcm_phm.io import save_figure_atomic
 from pcm_phm.parallel import fork_map
-from pcm_phm.physics.params import SensorSpec, default_params
-from pcm_phm.physics.sensor_classes import SensorClass, get_sensor_class
-from pcm_phm.physics.sensors import datasheet_errors, draw_unit_errors, drift_walk
+from pcm_phm.physics.params import OFFSET_FROM_ACCURACY, SensorSpec, default_params
+from pcm_phm.physics.sensor_classes import SensorClass, get_sensor_class, load_sensor_classes
+from pcm_phm.physics.sensors import UnitErrors, datasheet_errors, draw_unit_errors, drift_walk
 from pcm_phm.pipeline import PipelineConfig
 from pcm_phm.pipeline.chain import Pipeline
 from pcm_phm.reprs import short_repr
@@ -67,6 +68,14 @@ DEFAULT_ACCURACIES_FS = (0.001, 0.0025, 0.005, 0.01)
 DEFAULT_CLASSES = ("hydraulic_0p25", "hydraulic_0p5", "process_dp")
 """The classes of transducer compared by default (``sensor_classes.toml``)."""
 TEMPERATURE_COLUMN = "t_oil_c"
+ZERO_TRIM = {"testing": "ambient_c", "feature_selection": TEMPERATURE_COLUMN}
+"""The zero trim before a flight: with the pump off (rotor stopped) the filter ΔP is zero, and
+the transducer's reading then is its zero error, subtracted from the flight's readings. The
+oil starts a flight at the ambient (:mod:`pcm_phm.scenarios.usage`), so a testing record's trim
+temperature is its flight's ``ambient_c``; a feature-selection simulation is a bench test at a
+steady oil temperature, trimmed at it."""
+TRIM_DURATION_S = 1.0
+"""Samples averaged by the zero trim [s] (estimate: a second before the pump starts)."""
 """The records' oil temperature [degC]: the transducer's temperature on the manifold."""
 FIGURES = (
     "detection_degradation_median",
@@ -99,16 +108,20 @@ def range_spec(base: SensorSpec, range_pa: float) -> SensorSpec:
 
 
 def with_dp_sensor(
-    records: pd.DataFrame, spec: SensorSpec, base: SensorSpec, unit_column: str
+    records: pd.DataFrame,
+    spec: SensorSpec,
+    base: SensorSpec,
+    unit_column: str,
+    zero_trim: bool = False,
 ) -> pd.DataFrame:
     """``records`` (simulated with the ``base`` filter ΔP sensor) read with the sensor ``spec``:
-    each unit's offset scaled by the offset stds' ratio, the rest of each record's error (the
-    window's noise) by the spans' ratio, and the reading clipped to ``spec``'s range (a window
-    mean of readings that saturate). Returns a copy; the ΔP column only changes."""
+    each unit's offset scaled by the offset stds' ratio (removed by a ``zero_trim``), the rest
+    of each record's error (the window's noise) by the spans' ratio, and the reading clipped to
+    ``spec``'s range (a window mean of readings that saturate). Returns a copy; the ΔP column
+    only changes."""
     clip = None if spec.span == base.span and spec.range_lo == base.range_lo else spec
-    return _reread(
-        records, unit_column, spec.offset_std / base.offset_std, spec.span / base.span, clip
-    )
+    scale = 0.0 if zero_trim else spec.offset_std / base.offset_std
+    return _reread(records, unit_column, scale, spec.span / base.span, clip)
 
 
 def _reread(
@@ -159,10 +172,14 @@ def cheapest_meeting_goals(rows: Sequence[dict[str, Any]], feature: str) -> dict
         return out
 
     meeting = [r for r in mine if not any(misses(r).values())]
-    if meeting:
-        best = max(meeting, key=lambda r: (r["teb_fs"], r.get("range_pa", 0.0)))
+    if meeting:  # the cheapest sensor; at a tie the simplest procedure (no trim), the larger range
+        best = max(
+            meeting,
+            key=lambda r: (r["teb_fs"], not r.get("zero_trim", False), r.get("range_pa", 0.0)),
+        )
         return {"feature": feature, "meets_goals": True, "sensor": best["sensor"],
                 "range_pa": best.get("range_pa"), "teb_pct_fs": best["teb_pct_fs"],
+                "procedure": best.get("procedure", "all"),
                 "goals": dict(SENSOR_GOALS)}  # fmt: skip
     if not mine:
         return {
@@ -174,6 +191,7 @@ def cheapest_meeting_goals(rows: Sequence[dict[str, Any]], feature: str) -> dict
     near = min(mine, key=lambda r: sum(misses(r).values()))
     return {"feature": feature, "meets_goals": False, "sensor": near["sensor"],
             "range_pa": near.get("range_pa"), "teb_pct_fs": near["teb_pct_fs"],
+            "procedure": near.get("procedure", "all"),
             "missed_by": {k: v for k, v in misses(near).items() if v > 0},
             "goals": dict(SENSOR_GOALS)}  # fmt: skip
 
@@ -194,39 +212,100 @@ def with_dp_accuracy(
 
 def with_datasheet_terms(
     records: pd.DataFrame, spec: SensorSpec, unit_column: str, seed: int,
-    hours_column: str | None = None, stream: int = 0,
+    hours_column: str | None = None, stream: int = 0, trim_column: str | None = None,
 ) -> pd.DataFrame:  # fmt: skip
     """``records`` with each unit's datasheet errors of ``spec`` added to the ΔP column (module
     docstring): the unit (``unit_column``) draws its errors from a generator seeded by
     ``(seed, stream, unit)`` (``stream``: one per database, so that simulation k and history k
     are not the same unit); with ``hours_column`` its drift is a random walk over those flight
     hours. The reading is then clipped to the sensor's range (it saturates). Returns a copy;
-    without datasheet terms, ``records`` itself."""
-    if not spec.has_datasheet_terms:
+    without datasheet terms and zero trim, ``records`` itself.
+
+    ``trim_column``: the records were read after a **zero trim** (:data:`ZERO_TRIM`) at the
+    temperature [degC] of this column: the unit's reading at zero ΔP at that temperature and
+    age is subtracted (its thermal zero at the trim and its drift cancel; the thermal zero
+    between the trim and the record stays), with the trim's own noise, a mean of
+    :data:`TRIM_DURATION_S` of samples. The trim leaves the accuracy band's non-linearity:
+    each unit gets a bow of ±``accuracy_fs`` (±2σ, zero at both ends of the range) unless the
+    class states its own non-linearity. The offset the trim removes is removed by the caller
+    (:func:`with_dp_sensor` with ``zero_trim``)."""
+    trim = trim_column is not None
+    if not spec.has_datasheet_terms and not trim:
         return records
-    for col in (DP_COLUMN, TRUE_COLUMN, TEMPERATURE_COLUMN, unit_column):
+    need = (
+        DP_COLUMN,
+        TRUE_COLUMN,
+        TEMPERATURE_COLUMN,
+        unit_column,
+        *([trim_column] if trim else []),
+    )
+    for col in need:
         if col not in records.columns:
             raise InputError("records", f"no column '{col}'", "database records with true values")
     true = records[TRUE_COLUMN].to_numpy(float)
     temp = records[TEMPERATURE_COLUMN].to_numpy(float)
+    t_trim = records[trim_column].to_numpy(float) if trim else temp
     still = replace(spec, hysteresis_fs=0.0)  # a window mean averages the loop out
+    if trim and spec.nonlinearity_fs == 0:  # the trim leaves the accuracy band's non-linearity
+        still = replace(still, nonlinearity_fs=spec.accuracy_fs)
+    trim_std = spec.noise_std / math.sqrt(max(1.0, spec.rate_hz * TRIM_DURATION_S))
     add = np.zeros(len(records))
     for unit_id, where in records.groupby(unit_column, sort=True).indices.items():
         idx = np.asarray(where, dtype=np.intp)
         key = int(unit_id)  # type: ignore[call-overload]  # a unit id column holds integers
         rng = np.random.default_rng(np.random.SeedSequence([int(seed), 7, int(stream), key]))
-        unit = draw_unit_errors(spec, rng)
-        assert unit is not None  # the spec has terms
+        unit = draw_unit_errors(spec, rng) if spec.has_datasheet_terms else None
         drift = np.zeros(idx.size)
         if hours_column is not None and spec.drift_fs_per_1000h > 0:
             hours = records[hours_column].to_numpy(float)[idx]
             times, inverse = np.unique(hours, return_inverse=True)
             drift = drift_walk(spec, times, rng)[inverse]
         x = true[idx]  # each record at its own temperature and age
+        if trim:  # own stream: the unit's other terms as without the trim
+            g = np.random.default_rng(np.random.SeedSequence([int(seed), 8, int(stream), key]))
+            bow = (
+                float(g.normal(0.0, OFFSET_FROM_ACCURACY * spec.accuracy_fs))
+                if spec.nonlinearity_fs == 0
+                else 0.0
+            )
+            base = unit or UnitErrors()
+            unit = replace(base, nonlinearity_fs=bow) if spec.nonlinearity_fs == 0 else base
+            # one trim per flight (per record without the hours: a test of its own)
+            _, flight = (
+                np.unique(records[hours_column].to_numpy(float)[idx], return_inverse=True)
+                if hours_column is not None
+                else (None, np.arange(idx.size))
+            )
+            trim_noise = g.normal(0.0, trim_std, size=int(flight.max()) + 1)[flight]
+        assert unit is not None  # the spec has terms, or the trim made one
         shifted = datasheet_errors(x, still, unit, temp[idx]) + drift
+        if trim:
+            zero = datasheet_errors(np.zeros(idx.size), still, unit, t_trim[idx]) + drift
+            shifted = shifted - zero - trim_noise
         add[idx] = shifted - x
     dp = np.clip(records[DP_COLUMN].to_numpy(float) + add, spec.range_lo, spec.range_hi)
     return records.assign(**{DP_COLUMN: dp})
+
+
+def parse_procedure(
+    text: str, known: Collection[str] | None = None, field: str = "procedures"
+) -> tuple[str | None, bool]:
+    """``"ground_run+zero_trim"`` → ``("ground_run", True)``; ``"all"`` → ``(None, False)``:
+    the monitoring point whose records are read (None: every one) and whether the sensor is
+    zero-trimmed before each flight. ``known``: the points a fleet has (default: a mission
+    fleet's, :data:`pcm_phm.campaigns.plans.MONITORING_POINTS`)."""
+    point, _, trim = str(text).partition("+")
+    allowed = sorted(MONITORING_POINTS if known is None else known)
+    if trim not in ("", "zero_trim") or (point != "all" and point not in allowed):
+        raise InputError(
+            field, text, f"one of {['all', *allowed]}, each optionally with '+zero_trim'"
+        )
+    return (None if point == "all" else point), trim == "zero_trim"
+
+
+def procedure_label(monitoring_point: str | None, zero_trim: bool) -> str:
+    """The inverse of :func:`parse_procedure`."""
+    return (monitoring_point or "all") + ("+zero_trim" if zero_trim else "")
 
 
 def sensor_label(sensor: float | SensorClass) -> str:
@@ -345,20 +424,30 @@ def _one_row(
     phi_crit: float | None,
     config: Any,
     critical_spread: tuple[float, float],
+    zero_trim: bool = False,
+    monitoring_point: str | None = None,
+    fleet_stream: int = 1,
 ) -> tuple[dict[str, Any], float]:
     """The chain with the ΔP sensor ``sensor`` (of range ``range_pa``; None: the databases')
-    on feature ``feat``: its row and its seconds."""
+    on feature ``feat``, read after a zero trim or not, on the records of ``monitoring_point``
+    (None: every one): its row and its seconds."""
     t0 = time.perf_counter()
     base = default_params().sensors.dp_hp_filter
     spec = _spec(sensor, range_pa)
     a = spec.accuracy_fs
-    fs_a = with_dp_sensor(fs_records, spec, base, "sim_id")
-    fleet_a = with_dp_sensor(fleet_records, spec, base, "history_id")
+    if monitoring_point is not None:
+        fleet_records = fleet_records[fleet_records["monitoring_point"] == monitoring_point]
+    fs_a = with_dp_sensor(fs_records, spec, base, "sim_id", zero_trim)
+    fleet_a = with_dp_sensor(fleet_records, spec, base, "history_id", zero_trim)
     seed = int(config.seed)
-    fs_a = with_datasheet_terms(fs_a, spec, "sim_id", seed, stream=0)
-    fleet_a = with_datasheet_terms(
-        fleet_a, spec, "history_id", seed, hours_column="time_fh", stream=1
+    trims = ZERO_TRIM if zero_trim else {}
+    fs_a = with_datasheet_terms(
+        fs_a, spec, "sim_id", seed, stream=0, trim_column=trims.get("feature_selection")
     )
+    fleet_a = with_datasheet_terms(
+        fleet_a, spec, "history_id", seed, hours_column="time_fh", stream=fleet_stream,
+        trim_column=trims.get("testing"),
+    )  # fmt: skip
     fm = FeatureModel.fit(fs_a)
     fs_feat, fleet_feat = with_features(fs_a, fm), with_features(fleet_a, fm)
     pipe = Pipeline(fs_feat, feat, hazard, phi_crit, config, critical_spread)
@@ -375,6 +464,9 @@ def _one_row(
         "teb_fs": teb,
         "teb_pct_fs": round(100.0 * teb, 6),
         "feature": feat,
+        "procedure": procedure_label(monitoring_point, zero_trim),
+        "zero_trim": bool(zero_trim),
+        "monitoring_point": monitoring_point or "all",
     }
     for key in FIGURES:
         row[key] = summary.get(key)
@@ -398,6 +490,7 @@ def sensor_study(
     model: str = "occlusion",
     classes: Sequence[str | SensorClass] = (),
     ranges_pa: Sequence[float] = (),
+    procedures: Sequence[str] = ("all",),
 ) -> SensorStudyResult:
     """Run the chain for every ΔP sensor class (module docstring).
 
@@ -418,6 +511,11 @@ def sensor_study(
     ranges_pa : sequence of float
         Full scales [Pa] the classes of transducer are run at (:func:`range_spec`); () = the
         databases' own only. The accuracy classes run at the databases' own range.
+    procedures : sequence of str
+        How the sensor is read (:func:`parse_procedure`): the monitoring point whose records
+        the chain reads (``"all"``, ``"ground_run"``, ``"in_flight"``), with ``"+zero_trim"``
+        after a zero trim before each flight (:data:`ZERO_TRIM`). Rows: every sensor x range x
+        procedure x feature.
     particles, seed, detector, model
         Chain settings (:class:`pcm_phm.pipeline.PipelineConfig`; ``model`` the degradation
         model's registered name).
@@ -446,27 +544,74 @@ def sensor_study(
     for r in ranges:
         if r is not None:
             range_spec(base_spec, r)  # checks the value
+    known = set(fleet_records["monitoring_point"]) if "monitoring_point" in fleet_records else set()
+    procs = [parse_procedure(p, known) for p in procedures] or [(None, False)]
     combos = [
-        (i, r)
+        (i, r, t, mp)
         for i in range(len(sensors))
         for r in (ranges if isinstance(sensors[i], SensorClass) else [None])
+        for mp, t in procs
     ]
     # the noisiest first: its particles' first passages run longest
     order = sorted(combos, key=lambda c: -_spec(sensors[c[0]], c[1]).total_error_band_fs())
     tasks = [(c, f) for c in order for f in features]
     n_workers = min(len(tasks), workers if workers is not None else (os.cpu_count() or 1))
     args = (fs_records, fleet_records, hazard, phi_crit, config, critical_spread)
-    results = fork_map(lambda t: _one_row(sensors[t[0][0]], t[0][1], t[1], *args), tasks, n_workers)
+    results = fork_map(
+        lambda t: _one_row(sensors[t[0][0]], t[0][1], t[1], *args, t[0][2], t[0][3]),
+        tasks, n_workers,
+    )  # fmt: skip
     done = dict(zip(tasks, results, strict=True))
     rows = [done[(c, f)][0] for c in combos for f in features]
-    timings = {
-        f"{sensor_label(sensors[i])} {_spec(sensors[i], r).range_hi / 1e5:g} bar": round(
-            sum(done[((i, r), f)][1] for f in features), 3
-        )
-        for i, r in combos
-    }
+
+    def label(c: tuple[int, float | None, bool, str | None]) -> str:
+        i, r, t, mp = c
+        rng = _spec(sensors[i], r).range_hi / 1e5
+        return f"{sensor_label(sensors[i])} {rng:g} bar {procedure_label(mp, t)}"
+
+    timings = {label(c): round(sum(done[(c, f)][1] for f in features), 3) for c in combos}
     base = default_params().sensors.dp_hp_filter.accuracy_fs
     return SensorStudyResult(rows, base, "development", int(particles), timings)
+
+
+def held_out_check(
+    fs_records: pd.DataFrame,
+    evaluation_records: pd.DataFrame,
+    recommendations: Sequence[dict[str, Any]],
+    hazard: tuple[float, float],
+    phi_crit: float | None,
+    particles: int = 300,
+    seed: int = 0,
+    detector: str = "ninety_ninety",
+    critical_spread: tuple[float, float] = (1.0, 0.0),
+    model: str = "occlusion",
+    workers: int | None = None,
+) -> list[dict[str, Any]]:
+    """Each feature's recommended sensor (:func:`cheapest_meeting_goals`, chosen on the
+    development fleet) with its range and procedure, run once on the held-out evaluation fleet:
+    a row per feature with the figures of :data:`FIGURES` (the units' datasheet errors from
+    their own stream, not the development fleet's). A recommendation of a sensor that is not a
+    class of transducer (an accuracy class: a hypothesis) is not checked."""
+    tasks = []
+    for rec in recommendations:
+        name = rec.get("sensor")
+        if name is None or rec.get("range_pa") is None:
+            continue
+        known = load_sensor_classes().get(DP_SENSOR, {})
+        if name not in known:
+            continue
+        point, trim = parse_procedure(str(rec.get("procedure", "all")))
+        tasks.append((known[name], float(rec["range_pa"]), str(rec["feature"]), trim, point))
+    config = PipelineConfig(
+        detector=detector, particles=int(particles), seed=int(seed), model=model
+    )
+    n_workers = min(len(tasks), workers if workers is not None else (os.cpu_count() or 1))
+    args = (fs_records, evaluation_records, hazard, phi_crit, config, critical_spread)
+    out = fork_map(
+        lambda t: _one_row(t[0], t[1], t[2], *args, t[3], t[4], fleet_stream=2), tasks,
+        max(1, n_workers),
+    )  # fmt: skip
+    return [{**row, "fleet": "evaluation", "seconds": round(sec, 3)} for row, sec in out]
 
 
 def _spec(sensor: float | SensorClass, range_pa: float | None) -> SensorSpec:

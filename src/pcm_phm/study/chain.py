@@ -59,7 +59,7 @@ from pcm_phm.studies.envelope_study import (
     temperature_sweep,
 )
 from pcm_phm.studies.fault_study import run_fault_study
-from pcm_phm.studies.sensor_study import sensor_study
+from pcm_phm.studies.sensor_study import held_out_check, sensor_study
 from pcm_phm.study.config import DEFAULT_CONFIG, evaluation_seed, load_config
 from pcm_phm.study.stages import Stage, StageContext, StagesRun, code_digest, run_stages
 
@@ -313,11 +313,28 @@ def _sensor_study(ctx: StageContext) -> dict[str, Any]:
         particles=int(scfg["particles"]), seed=int(ctx.cfg["study"]["seed"]),
         detector=chain["config"].detector, critical_spread=chain["spread"],
         model=chain["config"].model, classes=list(scfg["classes"]),
-        ranges_pa=[float(r) for r in scfg["ranges_pa"]],
+        ranges_pa=[float(r) for r in scfg["ranges_pa"]], procedures=list(scfg["procedures"]),
     )  # fmt: skip
     payload = json_safe(res.to_json())
     write_json_atomic(ctx.out / "sensor_study.json", payload)
     res.plot(ctx.figs / "sensor_study.png")
+    return dict(payload)
+
+
+def _sensor_held_out(ctx: StageContext) -> dict[str, Any]:
+    """Each feature's recommended sensor of the sensor study (chosen on the development fleet),
+    run once on the evaluation fleet (:func:`pcm_phm.studies.sensor_study.held_out_check`):
+    ``sensor_evaluation.json``."""
+    scfg, chain = ctx.cfg["sensor_study"], ctx["pipelines"]
+    rows = held_out_check(
+        ctx["feature_selection_database"], ctx["evaluation_database"],
+        ctx["sensor_study"]["recommendations"], chain["hazard"], chain["phi_crit"],
+        particles=int(scfg["particles"]), seed=int(ctx.cfg["study"]["seed"]),
+        detector=chain["config"].detector, critical_spread=chain["spread"],
+        model=chain["config"].model,
+    )  # fmt: skip
+    payload = json_safe({"fleet": "evaluation", "rows": rows})
+    write_json_atomic(ctx.out / "sensor_evaluation.json", payload)
     return dict(payload)
 
 
@@ -416,7 +433,7 @@ def _report(ctx: StageContext) -> dict[str, Any]:
             },
             **({"phme20": phme20} if phme20 is not None else {}),
             "maintenance": ctx["maintenance"],
-            "sensor_study": ctx["sensor_study"],
+            "sensor_study": {**ctx["sensor_study"], "evaluation": ctx["sensor_held_out"]["rows"]},
             "temperature_envelope": ctx["temperature_envelope"],
             **({"fault_study": faults} if faults is not None else {}),
             "quick": ctx.cfg.get("quick", False),
@@ -487,6 +504,11 @@ STAGES: tuple[Stage, ...] = (
           inputs=("features_and_ranking", "pipelines", "evaluation_database"), config=_CHAIN,
           outputs=_fleet_outputs(""), timed=False,
           doc="the frozen chain and the baselines on the evaluation fleet: the headline"),
+    Stage("sensor_held_out", _sensor_held_out,
+          inputs=("feature_selection_database", "evaluation_database", "pipelines",
+                  "sensor_study"),
+          config=(*_CHAIN, "sensor_study"), outputs=("sensor_evaluation.json",),
+          doc="the sensor study's recommended sensors on the evaluation fleet"),
     Stage("record_counts", _record_counts,
           inputs=("feature_selection_database", "testing_database", "evaluation_database"),
           timed=False, doc="records per database"),
@@ -502,7 +524,8 @@ STAGES: tuple[Stage, ...] = (
           doc="replacement policies in cost and risk"),
     Stage("report", _report,
           inputs=("development_fleet", "sensor_study", "temperature_envelope", "fault_study",
-                  "evaluation_fleet", "record_counts", "phme20_validation", "maintenance"),
+                  "evaluation_fleet", "sensor_held_out", "record_counts", "phme20_validation",
+                  "maintenance"),
           config=(*DEFAULT_CONFIG, "quick"), outputs=("metrics.json", "report.html"),
           timed=False, doc="metrics.json and report.html"),
 )  # fmt: skip

@@ -27,7 +27,7 @@ from pcm_phm.registry import load_plugins
 from pcm_phm.scenarios.conditions import default_conditions
 from pcm_phm.scenarios.missions import default_missions
 from pcm_phm.scenarios.usage import monitoring_condition_shares
-from pcm_phm.studies.sensor_study import DP_SENSOR
+from pcm_phm.studies.sensor_study import DP_SENSOR, parse_procedure
 
 DEFAULT_CONFIG: dict[str, Any] = {
     "study": {"seed": 0, "features": ["F_co", "F_AS"], "phme20_data": None},
@@ -81,13 +81,17 @@ DEFAULT_CONFIG: dict[str, Any] = {
     # filter dP sensors of these accuracy classes [fraction of full scale] (at the databases'
     # 0-10 bar range) and these classes of transducer that can be bought
     # (physics/sensor_classes.toml, datasheet terms with sources) at these full scales [Pa]:
-    # 0-6 bar covers the hazard zone (60-80 psid at rated flow) with a margin, 0-10 bar is the
-    # databases'. Particles: 300 keep the RA's Monte-Carlo noise (≈ 0.005, development DB) below
-    # its 95 % interval. Sizes chosen for cost (16 runs of the chain), before any result.
+    # 0-6 bar covers the hazard zone (60-80 psid at rated flow) with a margin (0-10 bar, the
+    # databases', was worse for every class: docs/results.md), read by these procedures
+    # (studies.sensor_study.parse_procedure): both monitoring points, with and without a zero
+    # trim before each flight, and the trimmed ground run alone. Particles: 300 keep the RA's
+    # Monte-Carlo noise (≈ 0.005, development DB) below its 95 % interval. Sizes chosen for cost
+    # (24 runs of the chain), before the results of the design table.
     "sensor_study": {
-        "accuracies_fs": [0.001, 0.01],
+        "accuracies_fs": [0.001],
         "classes": ["hydraulic_0p25", "hydraulic_0p5", "process_dp"],
-        "ranges_pa": [6.0e5, 1.0e6],
+        "ranges_pa": [6.0e5],
+        "procedures": ["all", "all+zero_trim", "ground_run+zero_trim"],
         "particles": 300,
     },
     # Fault study (docs/faults.md, pcm_phm.api.run_fault_study): filter false alarms of healthy filters
@@ -118,6 +122,7 @@ QUICK_OVERRIDES: dict[str, Any] = {
         "accuracies_fs": [0.001, 0.01],
         "classes": ["hydraulic_0p5"],
         "ranges_pa": [6.0e5, 1.0e6],
+        "procedures": ["all", "ground_run+zero_trim"],
         "particles": 100,
     },
     # the smallest sizes: 1 history per default fault (its fault database ≈ 15 s on 2 cores,
@@ -264,6 +269,20 @@ def _check_values(cfg: dict[str, Any]) -> None:
     ranges = scfg["ranges_pa"]
     if not isinstance(ranges, list) or any(not is_number(r) or not r > 0 for r in ranges):
         raise InputError("config.sensor_study.ranges_pa", ranges, "a list of full scales [Pa] > 0")
+    procs = scfg["procedures"]
+    if not isinstance(procs, list) or not procs:
+        raise InputError("config.sensor_study.procedures", procs, "a list of procedures")
+    # a conditions fleet has neither monitoring points nor a flight's ambient to trim at
+    mission = cfg["testing"].get("usage") != "conditions"
+    points = set(cfg["testing"].get("monitoring_points", MONITORING_POINTS)) if mission else set()
+    for proc in procs:
+        point, trim = parse_procedure(proc, points, field="config.sensor_study.procedures")
+        if trim and not mission:
+            raise InputError(
+                "config.sensor_study.procedures",
+                proc,
+                "'all' (a conditions fleet flies no flights)",
+            )
     n = scfg["particles"]
     if not is_integer(n) or n < 10:
         raise InputError("config.sensor_study.particles", n, "an integer >= 10")
