@@ -58,7 +58,9 @@ def test_bad_fault_plans_are_clear_errors() -> None:
         fault_plan(["actuator_leek:mra1:1e-12"], 1)
     with pytest.raises(InputError, match="onset_fh"):
         fault_plan(["air:0.01"], 1, config={"fault": {"healthy_max_fh": 40.0, "onset_fh": 50.0}})
-    assert len(default_faults()) == 32 and all(f.count(":") >= 1 for f in default_faults())
+    # 8 kinds x 2 severities, 8 sensor faults x 2, 3 growing faults
+    assert len(default_faults()) == 35 and all(f.count(":") >= 1 for f in default_faults())
+    assert sum("@500fh" in f for f in default_faults()) == 3
     many = fault_plan(default_faults(), 1, config=SMALL)  # the same kind at several severities
     assert len(many.tasks) == 33 and many.config["faults"] == [
         str(f) for f in many.config["faults"]
@@ -123,3 +125,41 @@ def test_clogging_fault_histories_and_ra_under_faults(quick_study: Path, tmp_pat
         v = ra["actuator_leak:tra:2e-12"][feat]
         if v["ra_mean"] is not None:
             assert v["ra_change"] == pytest.approx(v["ra_mean"] - ra["none"][feat]["ra_mean"])
+
+
+def test_a_growing_fault_rises_from_its_onset_and_a_step_is_unchanged() -> None:
+    """A ramp (``@RAMPfh``) scales the fault by the flight hours since the onset: a filter ΔP
+    sensor's zero that drifts over its service reads as the paired step bias times the share of
+    the ramp, 0 at the onset; the step's records are those of the same plan without a ramp."""
+    from pcm_phm.physics.faults import Fault, parse_fault
+
+    cfg = {"fault": {"healthy_max_fh": 60.0, "onset_fh": 10.0, "duration_s": 0.3, "step_fh": 10.0}}
+    step = fault_plan(["sensor_bias:dp_hp_filter:20000"], 1, seed=4, config=cfg)
+    ramp = fault_plan(["sensor_bias:dp_hp_filter:20000@40fh"], 1, seed=4, config=cfg)
+    none = step.run_task(step.tasks[0])
+    a, b = step.run_task(step.tasks[1]), ramp.run_task(ramp.tasks[1])
+    assert list(b["fault"].unique()) == ["sensor_bias:dp_hp_filter:20000@40fh"]
+    bias_step = (a["dp_hp_filter_pa"] - none["dp_hp_filter_pa"]).to_numpy()
+    bias_ramp = (b["dp_hp_filter_pa"] - none["dp_hp_filter_pa"]).to_numpy()
+    share = np.clip((b["time_fh"].to_numpy() - 10.0) / 40.0, 0.0, 1.0) * b["fault_active"]
+    # the reading is quantised (10 Pa) after the bias: within a step of the scaled bias
+    np.testing.assert_allclose(bias_ramp, share * 20000.0, atol=10.0)
+    np.testing.assert_allclose(bias_step[a["fault_active"].to_numpy()], 20000.0, atol=10.0)
+    assert (
+        b.loc[b["time_fh"] == 30.0, "fault_applied"].iloc[0]
+        == "sensor_bias:dp_hp_filter:10000@40fh"
+    )
+    assert parse_fault("actuator_leak:mra1:1e-12@500fh").at(250.0) == Fault(
+        "actuator_leak", 5e-13, "mra1", 500.0
+    )
+    assert parse_fault("air:0.01").at(1e6) == parse_fault("air:0.01")  # a step: itself
+    for bad, field_value in (
+        ("air:0.01@0fh", "0fh"),
+        ("air:0.01@100", "100"),
+        ("air:0.01@xfh", "xfh"),
+    ):
+        with pytest.raises(InputError, match="ramp") as err:
+            parse_fault(bad)
+        assert err.value.value == field_value
+    with pytest.raises(InputError, match="no ramp for sensor_stuck"):
+        fault_plan(["sensor_stuck:dp_hp_filter:1e5@100fh"], 1, config=cfg)

@@ -199,6 +199,14 @@ def test_the_recommendation_is_the_cheapest_sensor_that_meets_the_goals() -> Non
             row("a", 2.0, 0.30, 0.86, 6e5)]  # fmt: skip
     rec = cheapest_meeting_goals(rows, "F_co")
     assert rec["meets_goals"] and rec["sensor"] == "a" and rec["range_pa"] == 1e6
+    # at the same sensor, the procedure without a trim; a trim that makes a cheaper one enough
+    trim = {"zero_trim": True, "procedure": "ground_run+zero_trim"}
+    plain = {"zero_trim": False, "procedure": "all"}
+    both = [{**row("a", 2.0, 0.30, 0.86), **trim}, {**row("a", 2.0, 0.31, 0.85), **plain}]
+    assert cheapest_meeting_goals(both, "F_co")["procedure"] == "all"
+    cheaper = [*both, {**row("b", 4.0, 0.30, 0.84), **trim}, {**row("b", 4.0, 0.45, 0.2), **plain}]
+    best = cheapest_meeting_goals(cheaper, "F_co")
+    assert (best["sensor"], best["procedure"]) == ("b", "ground_run+zero_trim")
     none = cheapest_meeting_goals([row("b", 4.0, 0.45, 0.70)], "F_co")
     assert not none["meets_goals"] and none["missed_by"] == pytest.approx(
         {"detection_degradation_median": 0.05, "ra_lambda": 0.10}

@@ -159,24 +159,51 @@ def test_quick_study_sensor_study(quick_study: Path) -> None:
     reproduces the development figures' detection point (same records, same detector)."""
     m = json.loads((quick_study / "metrics.json").read_text())
     ss = json.loads((quick_study / "sensor_study.json").read_text())
-    assert ss == m["sensor_study"] and ss["fleet"] == "development"
+    held = json.loads((quick_study / "sensor_evaluation.json").read_text())
+    assert m["sensor_study"] == {**ss, "evaluation": held["rows"]} and ss["fleet"] == "development"
     accuracies = m["config"]["sensor_study"]["accuracies_fs"]
     bought = m["config"]["sensor_study"]["classes"]
     assert bought, "the quick study compares a class of transducer too"
     ranges = m["config"]["sensor_study"]["ranges_pa"]
     assert len(ranges) >= 2, "the quick study compares ranges too"
-    assert sorted((r["sensor"], r["range_pa"], r["feature"]) for r in ss["rows"]) == sorted(
-        [(f"{100 * a:g} % FS", 1.0e6, f) for a in accuracies for f in ("F_co", "F_AS")]
-        + [(c, rng, f) for c in bought for rng in ranges for f in ("F_co", "F_AS")]
+    procs = m["config"]["sensor_study"]["procedures"]
+    assert len(procs) >= 2 and any("+zero_trim" in p for p in procs)
+    key = ("sensor", "range_pa", "procedure", "feature")
+    assert sorted(tuple(r[k] for k in key) for r in ss["rows"]) == sorted(
+        [
+            (f"{100 * a:g} % FS", 1.0e6, p, f)
+            for a in accuracies
+            for p in procs
+            for f in ("F_co", "F_AS")
+        ]
+        + [
+            (c, rng, p, f)
+            for c in bought
+            for rng in ranges
+            for p in procs
+            for f in ("F_co", "F_AS")
+        ]
     )
     recs = {r["feature"]: r for r in ss["recommendations"]}
     assert set(recs) == {"F_co", "F_AS"} and all("meets_goals" in r for r in recs.values())
+    # each recommendation of a class of transducer ran once on the evaluation fleet, as chosen
+    checked = {(r["feature"], r["sensor"], r["range_pa"], r["procedure"]) for r in held["rows"]}
+    assert checked == {
+        (f, r["sensor"], r["range_pa"], r["procedure"])
+        for f, r in recs.items()
+        if r["sensor"] in bought
+    }
+    assert all(
+        r["fleet"] == "evaluation" and isinstance(r["ra_lambda"], float) for r in held["rows"]
+    )
     for r in ss["rows"]:
-        assert r["offset_std_pa"] == pytest.approx(0.5 * r["accuracy_fs"] * r["range_pa"])
+        trimmed = 0.0 if r["zero_trim"] else 1.0  # a zero trim removes the unit's offset
+        assert r["offset_std_pa"] == pytest.approx(trimmed * 0.5 * r["accuracy_fs"] * r["range_pa"])
         assert r["teb_fs"] >= r["accuracy_fs"] and isinstance(r["ra_lambda"], float)
         if r["sensor_class"]:  # datasheet terms: a total error band beyond the accuracy
             assert r["teb_fs"] > 2 * r["accuracy_fs"]
-        if r["accuracy_fs"] == ss["base_accuracy_fs"] and not r["sensor_class"]:
+        base = r["accuracy_fs"] == ss["base_accuracy_fs"] and not r["sensor_class"]
+        if base and r["procedure"] == "all":
             assert r["range_pa"] == 1.0e6
             dev = m["development"]["features"][r["feature"]]
             assert r["detection_degradation_median"] == dev["detection_degradation_median"]
@@ -239,6 +266,18 @@ def test_bad_config_values_fail_before_any_build(
         ("[evaluation]\nhealthy_max_fh = 5.0\n", "config.evaluation.healthy_max_fh"),
         ("[evaluation]\nseeds = 5\n", "config.evaluation.seeds"),
         ("[testing]\nusage = 'mission'\n", "config.testing.usage"),
+        # a procedure of the sensor study: unknown point, bad suffix, twice, no ambient to trim at
+        ("[sensor_study]\nprocedures = ['hover']\n", "config.sensor_study.procedures"),
+        ("[sensor_study]\nprocedures = ['all+']\n", "config.sensor_study.procedures"),
+        ("[sensor_study]\nprocedures = ['all', 'all']\n", "each procedure once"),
+        (
+            "[testing]\nusage = 'conditions'\n[sensor_study]\nprocedures = ['all+zero_trim']\n",
+            "a conditions fleet flies no flights",
+        ),
+        (
+            "[testing]\nclimate = false\n[sensor_study]\nprocedures = ['ground_run+zero_trim']\n",
+            "climate is off",
+        ),
     ):
         cfg = tmp_path / "c.toml"
         cfg.write_text(text)

@@ -136,7 +136,7 @@ def _fault_for_unit(spec: str, unit: PCMParams) -> Any:
 
     f = parse_fault(spec)
     lo, hi = severity_range(FAULT_KINDS[f.kind], f.where, unit)
-    return Fault(f.kind, min(max(f.severity, lo), hi), f.where)
+    return Fault(f.kind, min(max(f.severity, lo), hi), f.where, f.ramp_fh)
 
 
 def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
@@ -240,13 +240,16 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
             errors = {
                 c: e.aged(float(drifts[c][k])) if c in drifts else e for c, e in unit_errors.items()
             }
+            # a growing fault at its size this many flight hours after the onset
+            now = applied.at(float(tk) - float(cfg["onset_fh"])) if active and applied else None
             res = _snapshot(
                 min(occ, 1.0), cond, cfg["duration_s"], s_op, s_sim, unit, fluid, unc, offsets,
-                [applied] if active else None, mission_kw, t_oil, errors or None,
+                [now] if active else None, mission_kw, t_oil, errors or None,
             )  # fmt: skip
             rows.extend(
                 _history_rows(res, cfg, params, fluid_th, hid, healthy, k, tk, cond, occ,
-                              phi_crit, eol, s_sim, fault, applied, active, extra)
+                              phi_crit, eol, s_sim, fault, now if active else applied, active,
+                              extra)
             )  # fmt: skip
     return pd.DataFrame(rows)
 

@@ -63,6 +63,9 @@ SENSOR_COLUMNS = {
     "lvdt_tra": "x_tra_m",
 }
 """Sensor place -> the column of :func:`pcm_phm.simulate`'s table it feeds."""
+STEP_ONLY = ("sensor_stuck", "sensor_noise_burst", "sensor_dropout", "sensor_spikes")
+"""Kinds that cannot grow (:attr:`Fault.ramp_fh`): a stuck value, bursts, dropouts and spikes
+are there or not."""
 LP_RATED_TEMPERATURE_C = 40.0  # temperature of the LP filter's rated dP [degC]
 
 
@@ -267,15 +270,32 @@ FAULT_KINDS: dict[str, FaultKind] = {
 @dataclass(frozen=True)
 class Fault:
     """One fault: ``kind`` (:data:`FAULT_KINDS`), ``severity`` in the kind's unit (0 = healthy)
-    and ``where`` (an actuator or sensor place; None for a kind with one place)."""
+    and ``where`` (an actuator or sensor place; None for a kind with one place).
+
+    ``ramp_fh`` [flight hours]: a fault that **grows** — a leak that widens, a wear that
+    deepens, a sensor's zero that drifts over its service — rises linearly from 0 at its onset
+    to ``severity`` ``ramp_fh`` flight hours later and stays there (:meth:`at`); 0 (default) is
+    a step at the onset. In a fault database the simulation of a snapshot ``t`` flight hours
+    after the onset carries ``at(t)``: a ``sensor_bias`` with a ramp is a zero drift over flight
+    hours (``sensor_drift`` is one within a snapshot, per second)."""
 
     kind: str
     severity: float
     where: str | None = None
+    ramp_fh: float = 0.0
 
     def __str__(self) -> str:
         where = f"{self.where}:" if self.where is not None else ""
-        return f"{self.kind}:{where}{self.severity:g}"
+        ramp = f"@{self.ramp_fh:g}fh" if self.ramp_fh > 0 else ""
+        return f"{self.kind}:{where}{self.severity:g}{ramp}"
+
+    def at(self, since_onset_fh: float) -> Fault:
+        """The fault ``since_onset_fh`` flight hours after its onset (itself for a step; before
+        the onset a ramp is at 0)."""
+        if self.ramp_fh <= 0:
+            return self
+        share = min(max(float(since_onset_fh) / self.ramp_fh, 0.0), 1.0)
+        return replace(self, severity=self.severity * share)
 
 
 def _names(names: Iterable[str]) -> str:
@@ -288,19 +308,36 @@ def _suggest(value: str, names: Iterable[str]) -> str:
 
 
 def parse_fault(text: str, field: str = "faults") -> Fault:
-    """A :class:`Fault` from ``KIND[:WHERE]:SEVERITY``, e.g. ``"actuator_leak:mra2:5e-13"``.
+    """A :class:`Fault` from ``KIND[:WHERE]:SEVERITY[@RAMPfh]``, e.g.
+    ``"actuator_leak:mra2:5e-13"`` (a step at the onset) or ``"actuator_leak:mra2:5e-13@1000fh"``
+    (growing over 1000 flight hours from the onset, :attr:`Fault.ramp_fh`).
 
     >>> parse_fault("compensator_drift:-2e5")
-    Fault(kind='compensator_drift', severity=-200000.0, where=None)
+    Fault(kind='compensator_drift', severity=-200000.0, where=None, ramp_fh=0.0)
+    >>> parse_fault("sensor_bias:dp_hp_filter:2e4@1500fh").ramp_fh
+    1500.0
     """
     parts = text.strip().split(":") if isinstance(text, str) else []
     if len(parts) not in (2, 3) or not all(parts):
-        raise InputError(field, text, "KIND[:WHERE]:SEVERITY, e.g. actuator_leak:mra1:5e-13")
+        raise InputError(
+            field, text, "KIND[:WHERE]:SEVERITY[@RAMPfh], e.g. actuator_leak:mra1:5e-13@1000fh"
+        )
+    value, at, ramp_text = parts[-1].partition("@")
     try:
-        severity = float(parts[-1])
+        severity = float(value)
     except ValueError:
-        raise InputError(field, parts[-1], f"a number as the severity of {text}") from None
-    return Fault(parts[0], severity, parts[1] if len(parts) == 3 else None)
+        raise InputError(field, value, f"a number as the severity of {text}") from None
+    ramp = 0.0
+    if at:
+        try:
+            ramp = float(ramp_text.removesuffix("fh"))
+        except ValueError:
+            ramp = math.nan
+        if not ramp_text.endswith("fh") or not math.isfinite(ramp) or ramp <= 0:
+            raise InputError(
+                field, ramp_text, f"flight hours > 0 as the ramp of {text}, e.g. @1000fh"
+            )
+    return Fault(parts[0], severity, parts[1] if len(parts) == 3 else None, ramp)
 
 
 def severity_range(kind: FaultKind, where: str | None, params: PCMParams) -> tuple[float, float]:
@@ -387,6 +424,15 @@ def resolve_faults(faults: Iterable[Fault | str], params: PCMParams) -> tuple[Fa
                 "faults", sev,
                 f"a severity of {at} in [{lo:g}, {hi:g}] [{kind.unit}] ({kind.source})",
             )  # fmt: skip
+        ramp = f.ramp_fh
+        if not is_number(ramp) or not math.isfinite(ramp) or ramp < 0:
+            raise InputError("faults", ramp, f"flight hours >= 0 as the ramp of {f.kind}")
+        if ramp > 0 and f.kind in STEP_ONLY:
+            raise InputError(
+                "faults",
+                str(f),
+                f"no ramp for {f.kind} (a kind that grows: not one of {list(STEP_ONLY)})",
+            )
         key = (f.kind, f.where)
         if key in seen:
             raise InputError("faults", str(f), f"each kind once per place ({key} given twice)")

@@ -22,7 +22,13 @@ def _verdict(rows: list[Mapping[str, Any]]) -> list[str]:
     the most accurate one."""
     out = []
     for feat in sorted({str(r["feature"]) for r in rows}):
-        mine = sorted((r for r in rows if r["feature"] == feat), key=_teb)
+        # within one procedure (as the monitor reads today, when the study has it)
+        procs = {str(r.get("procedure", "all")) for r in rows if r["feature"] == feat}
+        proc = "all" if "all" in procs else sorted(procs)[0]
+        mine = sorted(
+            (r for r in rows if r["feature"] == feat and str(r.get("procedure", "all")) == proc),
+            key=_teb,
+        )
         first, last = mine[0], mine[-1]
         if first is last:
             continue
@@ -34,7 +40,8 @@ def _verdict(rows: list[Mapping[str, Any]]) -> list[str]:
         if not all(isinstance(v, int | float) for v in (det0, det1, ra0, ra1)):
             continue
         out.append(
-            f"{feat}: the {_label(last)} filter ΔP sensor (total error band {_teb(last):.2g} % FS) "
+            f"{feat}, read {proc}: the {_label(last)} filter ΔP sensor (total error band "
+            f"{_teb(last):.2g} % FS) "
             f"instead of the {_label(first)} one ({_teb(first):.2g} % FS) detects at a degradation "
             f"of {det1:.2f} instead of {det0:.2f} and its RA at the λ points is {ra1:.2f} instead "
             f"of {ra0:.2f}."

@@ -64,6 +64,18 @@ DEFAULT_SENSOR_FAULTS = (
 """Sensor faults of the features' sensors, with the sign that moves each feature towards clogging
 (a higher filter ΔP, a lower orifice ΔP or LVDT speed reads as a more clogged filter): bias,
 gain, drift, stuck-at (a high reading: 5 and 20 % of the range), spikes and dropout."""
+DEFAULT_GROWING_FAULTS = (
+    ("actuator_leak:mra1", 1.0),
+    ("pump_case_leak", 1.0),
+    ("sensor_bias:dp_hp_filter", 1.0),
+)
+"""Faults that also grow (:attr:`pcm_phm.physics.faults.Fault.ramp_fh`), with the sign that moves
+the features towards clogging: a widening servovalve leak, pump wear, and a filter ΔP sensor's
+zero drifting over its service (the sensor fault that most resembles clogging). Each at the
+largest severity of its kind's list, reached :data:`GROWTH_RAMP_FH` after the onset."""
+GROWTH_RAMP_FH = 500.0
+"""Flight hours from a growing fault's onset to its full severity: the fault database's history
+after the onset (``healthy_max_fh`` − ``onset_fh``, 750 − 250 fh), so that it grows all along."""
 DEFAULT_SENSOR_FRACTIONS = (0.05, 0.2)
 """Sensor-fault severities as fractions of the range (±0.1 span for a bias: 5 and 20 kPa on a 10 bar
 ΔP sensor, against a clean filter's ≈ 10–50 kPa)."""
@@ -81,8 +93,9 @@ def default_faults(
     sensor_fractions: Sequence[float] = DEFAULT_SENSOR_FRACTIONS,
 ) -> list[str]:
     """``KIND[:WHERE]:SEVERITY`` for every kind of :data:`DEFAULT_FAULT_KINDS` at ``fractions``
-    of its upper severity range (:func:`pcm_phm.physics.faults.severity_range`), and every sensor
-    fault of :data:`DEFAULT_SENSOR_FAULTS` at ``sensor_fractions`` of its range, signed."""
+    of its upper severity range (:func:`pcm_phm.physics.faults.severity_range`), every sensor
+    fault of :data:`DEFAULT_SENSOR_FAULTS` at ``sensor_fractions`` of its range, signed, and each
+    of :data:`DEFAULT_GROWING_FAULTS` growing to the largest of them (``@500fh``)."""
     params = default_params()
     out = []
     for name in DEFAULT_FAULT_KINDS:
@@ -93,6 +106,11 @@ def default_faults(
         kind, _, where = name.partition(":")
         _, hi = severity_range(FAULT_KINDS[kind], where, params)
         out += [f"{name}:{float(sign * f * hi)!r}" for f in sensor_fractions]
+    for name, sign in DEFAULT_GROWING_FAULTS:
+        kind, _, where = name.partition(":")
+        _, hi = severity_range(FAULT_KINDS[kind], where or None, params)
+        top = max(sensor_fractions if kind.startswith("sensor_") else fractions)
+        out.append(f"{name}:{float(sign * top * hi)!r}@{GROWTH_RAMP_FH:g}fh")
     return out
 
 
@@ -102,8 +120,12 @@ def training_faults(faults: Sequence[str]) -> list[str]:
     knows every component whatever is studied, plus each fault of ``faults`` whose kind and
     place the defaults lack, at its own severity."""
     train = default_faults(TRAINING_FAULT_FRACTIONS, TRAINING_SENSOR_FRACTIONS)
-    known = {f.rpartition(":")[0] for f in train}
-    extra = [f for f in faults if f != "none" and f.rpartition(":")[0] not in known]
+
+    def kind_place(spec: str) -> str:  # a growing fault is a fault of its kind and place
+        return spec.rpartition(":")[0]
+
+    known = {kind_place(f) for f in train}
+    extra = [f for f in faults if f != "none" and kind_place(f) not in known]
     return [*train, *dict.fromkeys(extra)]
 
 

@@ -31,6 +31,13 @@ unit's flight hours (a testing history's ``time_fh``; a feature-selection simula
 sensor: no drift). The hysteresis of a window mean is not modelled (it averages over the
 window's moves). Each row names its sensor and its total error band over −40…90 °C
 (:meth:`~pcm_phm.physics.params.SensorSpec.total_error_band_fs`), by which classes are compared.
+
+A **procedure** (:func:`parse_procedure`) says how the sensor is read: the monitoring point whose
+records the chain reads, and whether a **zero trim** before each flight (:data:`ZERO_TRIM`,
+:func:`with_datasheet_terms`) subtracts the unit's reading at zero ΔP with the pump off. The
+study's rows are every sensor × range × procedure × feature; :func:`cheapest_meeting_goals`
+recommends one per feature on the development fleet and :func:`held_out_check` runs each
+recommendation once on the evaluation fleet.
 """
 
 from __future__ import annotations
@@ -68,6 +75,7 @@ DEFAULT_ACCURACIES_FS = (0.001, 0.0025, 0.005, 0.01)
 DEFAULT_CLASSES = ("hydraulic_0p25", "hydraulic_0p5", "process_dp")
 """The classes of transducer compared by default (``sensor_classes.toml``)."""
 TEMPERATURE_COLUMN = "t_oil_c"
+"""The records' oil temperature [degC]: the transducer's temperature on the manifold."""
 ZERO_TRIM = {"testing": "ambient_c", "feature_selection": TEMPERATURE_COLUMN}
 """The zero trim before a flight: with the pump off (rotor stopped) the filter ΔP is zero, and
 the transducer's reading then is its zero error, subtracted from the flight's readings. The
@@ -76,7 +84,6 @@ temperature is its flight's ``ambient_c``; a feature-selection simulation is a b
 steady oil temperature, trimmed at it."""
 TRIM_DURATION_S = 1.0
 """Samples averaged by the zero trim [s] (estimate: a second before the pump starts)."""
-"""The records' oil temperature [degC]: the transducer's temperature on the manifold."""
 FIGURES = (
     "detection_degradation_median",
     "false_alarm_rate",
@@ -245,9 +252,12 @@ def with_datasheet_terms(
     true = records[TRUE_COLUMN].to_numpy(float)
     temp = records[TEMPERATURE_COLUMN].to_numpy(float)
     t_trim = records[trim_column].to_numpy(float) if trim else temp
+    if trim and not np.all(np.isfinite(t_trim)):
+        raise InputError(
+            f"records.{trim_column}", "not finite (a fleet without climate)",
+            "a trim temperature [degC] for every record",
+        )  # fmt: skip
     still = replace(spec, hysteresis_fs=0.0)  # a window mean averages the loop out
-    if trim and spec.nonlinearity_fs == 0:  # the trim leaves the accuracy band's non-linearity
-        still = replace(still, nonlinearity_fs=spec.accuracy_fs)
     trim_std = spec.noise_std / math.sqrt(max(1.0, spec.rate_hz * TRIM_DURATION_S))
     add = np.zeros(len(records))
     for unit_id, where in records.groupby(unit_column, sort=True).indices.items():
@@ -270,11 +280,11 @@ def with_datasheet_terms(
             )
             base = unit or UnitErrors()
             unit = replace(base, nonlinearity_fs=bow) if spec.nonlinearity_fs == 0 else base
-            # one trim per flight (per record without the hours: a test of its own)
+            # one trim per flight (without the hours, per unit: a bench test of its own)
             _, flight = (
                 np.unique(records[hours_column].to_numpy(float)[idx], return_inverse=True)
                 if hours_column is not None
-                else (None, np.arange(idx.size))
+                else (None, np.zeros(idx.size, dtype=np.intp))
             )
             trim_noise = g.normal(0.0, trim_std, size=int(flight.max()) + 1)[flight]
         assert unit is not None  # the spec has terms, or the trim made one
@@ -294,9 +304,9 @@ def parse_procedure(
     the monitoring point whose records are read (None: every one) and whether the sensor is
     zero-trimmed before each flight. ``known``: the points a fleet has (default: a mission
     fleet's, :data:`pcm_phm.campaigns.plans.MONITORING_POINTS`)."""
-    point, _, trim = str(text).partition("+")
+    point, plus, trim = str(text).partition("+")
     allowed = sorted(MONITORING_POINTS if known is None else known)
-    if trim not in ("", "zero_trim") or (point != "all" and point not in allowed):
+    if (plus and trim != "zero_trim") or (point != "all" and point not in allowed):
         raise InputError(
             field, text, f"one of {['all', *allowed]}, each optionally with '+zero_trim'"
         )
@@ -374,10 +384,19 @@ class SensorStudyResult:
         )
         ra_floor = -1.0  # RA below it (a class whose predictions fail) is drawn on the floor
         for ax, (key, label) in zip(axes, panels, strict=True):
-            groups = sorted({(r["feature"], r.get("range_bar")) for r in self.rows}, key=str)
-            for feat, rbar in groups:
+            groups = sorted(
+                {(r["feature"], r.get("range_bar"), r.get("procedure", "all")) for r in self.rows},
+                key=str,
+            )
+            for feat, rbar, proc in groups:
                 rows = sorted(
-                    (r for r in self.rows if r["feature"] == feat and r.get("range_bar") == rbar),
+                    (
+                        r
+                        for r in self.rows
+                        if r["feature"] == feat
+                        and r.get("range_bar") == rbar
+                        and r.get("procedure", "all") == proc
+                    ),
                     key=lambda r: r["teb_fs"],
                 )
                 x = np.array([r["teb_pct_fs"] for r in rows])
@@ -389,12 +408,12 @@ class SensorStudyResult:
                     low = y < ra_floor
                     y, ci = np.maximum(y, ra_floor), np.maximum(ci, ra_floor)
                 yerr = np.abs(np.vstack([y - ci[:, 0], ci[:, 1] - y]))
-                label = (
-                    feat
-                    if len(groups) == len({g[0] for g in groups})
-                    else f"{feat}, 0–{rbar:g} bar"
-                )
-                line = ax.errorbar(x, y, yerr=yerr, marker="o", capsize=3, label=label)
+                name = feat
+                if len({g[1] for g in groups}) > 1:
+                    name += f", 0–{rbar:g} bar"
+                if len({g[2] for g in groups}) > 1:
+                    name += f", {proc}"
+                line = ax.errorbar(x, y, yerr=yerr, marker="o", capsize=3, label=name)
                 if key == "ra_lambda" and low.any():
                     ax.plot(x[low], y[low], "v", ms=10, color=line[0].get_color())
                     for i in np.flatnonzero(low):
@@ -409,7 +428,7 @@ class SensorStudyResult:
             ax.set_xlabel("filter ΔP sensor: total error band, −40…90 °C [% FS]")
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
-            ax.legend()
+            ax.legend(fontsize=7)
         fig.suptitle(f"Sensor study ({self.fleet} fleet, 95 % intervals)")
         return save_figure_atomic(fig, path)
 
@@ -460,7 +479,7 @@ def _one_row(
         "accuracy_pct_fs": round(100.0 * a, 6),
         "range_pa": spec.range_hi,
         "range_bar": round(spec.range_hi / 1e5, 6),
-        "offset_std_pa": spec.offset_std,
+        "offset_std_pa": 0.0 if zero_trim else spec.offset_std,  # the trim removes it
         "teb_fs": teb,
         "teb_pct_fs": round(100.0 * teb, 6),
         "feature": feat,
@@ -546,6 +565,8 @@ def sensor_study(
             range_spec(base_spec, r)  # checks the value
     known = set(fleet_records["monitoring_point"]) if "monitoring_point" in fleet_records else set()
     procs = [parse_procedure(p, known) for p in procedures] or [(None, False)]
+    if len(set(procs)) < len(procs):
+        raise InputError("procedures", list(procedures), "each procedure once")
     combos = [
         (i, r, t, mp)
         for i in range(len(sensors))
@@ -593,6 +614,11 @@ def held_out_check(
     their own stream, not the development fleet's). A recommendation of a sensor that is not a
     class of transducer (an accuracy class: a hypothesis) is not checked."""
     tasks = []
+    points = (
+        set(evaluation_records["monitoring_point"])
+        if "monitoring_point" in evaluation_records
+        else set()
+    )
     for rec in recommendations:
         name = rec.get("sensor")
         if name is None or rec.get("range_pa") is None:
@@ -600,7 +626,7 @@ def held_out_check(
         known = load_sensor_classes().get(DP_SENSOR, {})
         if name not in known:
             continue
-        point, trim = parse_procedure(str(rec.get("procedure", "all")))
+        point, trim = parse_procedure(str(rec.get("procedure", "all")), points)
         tasks.append((known[name], float(rec["range_pa"]), str(rec["feature"]), trim, point))
     config = PipelineConfig(
         detector=detector, particles=int(particles), seed=int(seed), model=model

@@ -314,6 +314,7 @@ def _sensor_study(ctx: StageContext) -> dict[str, Any]:
         detector=chain["config"].detector, critical_spread=chain["spread"],
         model=chain["config"].model, classes=list(scfg["classes"]),
         ranges_pa=[float(r) for r in scfg["ranges_pa"]], procedures=list(scfg["procedures"]),
+        workers=ctx.workers,
     )  # fmt: skip
     payload = json_safe(res.to_json())
     write_json_atomic(ctx.out / "sensor_study.json", payload)
@@ -331,7 +332,7 @@ def _sensor_held_out(ctx: StageContext) -> dict[str, Any]:
         ctx["sensor_study"]["recommendations"], chain["hazard"], chain["phi_crit"],
         particles=int(scfg["particles"]), seed=int(ctx.cfg["study"]["seed"]),
         detector=chain["config"].detector, critical_spread=chain["spread"],
-        model=chain["config"].model,
+        model=chain["config"].model, workers=ctx.workers,
     )  # fmt: skip
     payload = json_safe({"fleet": "evaluation", "rows": rows})
     write_json_atomic(ctx.out / "sensor_evaluation.json", payload)

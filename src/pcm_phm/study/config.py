@@ -163,6 +163,7 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False) -> dict[str, Any]:
     """Study configuration: defaults, then ``--quick`` overrides, then the user's TOML file."""
     cfg = _merge(DEFAULT_CONFIG, QUICK_OVERRIDES) if quick else _merge(DEFAULT_CONFIG, {})
+    user: dict[str, Any] = {}
     if path is not None:
         p = Path(path)
         if not p.is_file():
@@ -187,6 +188,17 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False)
         cfg["feature_selection"].pop("oil_temperature_c", None)
     elif cfg["feature_selection"].get("condition_shares") is None:
         cfg["feature_selection"]["condition_shares"] = _monitor_shares(cfg["testing"])
+    no_ambient = (
+        cfg["testing"].get("usage") == "conditions" or cfg["testing"].get("climate") is False
+    )
+    if no_ambient and "procedures" not in user.get("sensor_study", {}):
+        # no flight's ambient to trim at: the default procedures without a zero trim
+        scfg = cfg["sensor_study"]
+        kept = [p for p in scfg["procedures"] if "+" not in str(p)]
+        scfg["procedures"] = [
+            p if "conditions" != cfg["testing"].get("usage") else "all" for p in kept
+        ]
+        scfg["procedures"] = list(dict.fromkeys(scfg["procedures"])) or ["all"]
     _check_values(cfg)
     cfg["quick"] = bool(quick)
     return cfg
@@ -272,17 +284,25 @@ def _check_values(cfg: dict[str, Any]) -> None:
     procs = scfg["procedures"]
     if not isinstance(procs, list) or not procs:
         raise InputError("config.sensor_study.procedures", procs, "a list of procedures")
-    # a conditions fleet has neither monitoring points nor a flight's ambient to trim at
+    # a conditions fleet has neither monitoring points nor a flight's ambient to trim at, a
+    # mission fleet without climate no ambient
     mission = cfg["testing"].get("usage") != "conditions"
     points = set(cfg["testing"].get("monitoring_points", MONITORING_POINTS)) if mission else set()
+    trimmable = mission and cfg["testing"].get("climate", True) is not False
+    parsed = []
     for proc in procs:
+        if not isinstance(proc, str):
+            raise InputError("config.sensor_study.procedures", proc, "a procedure (a string)")
         point, trim = parse_procedure(proc, points, field="config.sensor_study.procedures")
-        if trim and not mission:
+        if trim and not trimmable:
+            why = "a conditions fleet flies no flights" if not mission else "climate is off"
             raise InputError(
-                "config.sensor_study.procedures",
-                proc,
-                "'all' (a conditions fleet flies no flights)",
-            )
+                "config.sensor_study.procedures", proc,
+                f"'all' or a monitoring point without '+zero_trim' (no ambient to trim at: {why})",
+            )  # fmt: skip
+        parsed.append((point, trim))
+    if len(set(parsed)) < len(parsed):
+        raise InputError("config.sensor_study.procedures", procs, "each procedure once")
     n = scfg["particles"]
     if not is_integer(n) or n < 10:
         raise InputError("config.sensor_study.particles", n, "an integer >= 10")
