@@ -62,7 +62,7 @@ def test_bad_fault_plans_are_clear_errors() -> None:
     assert len(default_faults()) == 35 and all(f.count(":") >= 1 for f in default_faults())
     assert sum("@500fh" in f for f in default_faults()) == 3
     many = fault_plan(default_faults(), 1, config=SMALL)  # the same kind at several severities
-    assert len(many.tasks) == 33 and many.config["faults"] == [
+    assert len(many.tasks) == 36 and many.config["faults"] == [
         str(f) for f in many.config["faults"]
     ]
 
