@@ -121,11 +121,8 @@ def training_faults(faults: Sequence[str]) -> list[str]:
     place the defaults lack, at its own severity."""
     train = default_faults(TRAINING_FAULT_FRACTIONS, TRAINING_SENSOR_FRACTIONS)
 
-    def kind_place(spec: str) -> str:  # a growing fault is a fault of its kind and place
-        return spec.rpartition(":")[0]
-
-    known = {kind_place(f) for f in train}
-    extra = [f for f in faults if f != "none" and kind_place(f) not in known]
+    known = {f.rpartition(":")[0] for f in train}  # kind and place (a ramp is in the severity)
+    extra = [f for f in faults if f != "none" and f.rpartition(":")[0] not in known]
     return [*train, *dict.fromkeys(extra)]
 
 

@@ -265,28 +265,23 @@ def with_datasheet_terms(
         key = int(unit_id)  # type: ignore[call-overload]  # a unit id column holds integers
         rng = np.random.default_rng(np.random.SeedSequence([int(seed), 7, int(stream), key]))
         unit = draw_unit_errors(spec, rng) if spec.has_datasheet_terms else None
+        # the unit's flight hours (one snapshot, one flight); without them a bench test of its own
+        times, flight = (
+            np.unique(records[hours_column].to_numpy(float)[idx], return_inverse=True)
+            if hours_column is not None
+            else (np.zeros(1), np.zeros(idx.size, dtype=np.intp))
+        )
         drift = np.zeros(idx.size)
         if hours_column is not None and spec.drift_fs_per_1000h > 0:
-            hours = records[hours_column].to_numpy(float)[idx]
-            times, inverse = np.unique(hours, return_inverse=True)
-            drift = drift_walk(spec, times, rng)[inverse]
+            drift = drift_walk(spec, times, rng)[flight]
         x = true[idx]  # each record at its own temperature and age
         if trim:  # own stream: the unit's other terms as without the trim
             g = np.random.default_rng(np.random.SeedSequence([int(seed), 8, int(stream), key]))
-            bow = (
-                float(g.normal(0.0, OFFSET_FROM_ACCURACY * spec.accuracy_fs))
-                if spec.nonlinearity_fs == 0
-                else 0.0
-            )
-            base = unit or UnitErrors()
-            unit = replace(base, nonlinearity_fs=bow) if spec.nonlinearity_fs == 0 else base
-            # one trim per flight (without the hours, per unit: a bench test of its own)
-            _, flight = (
-                np.unique(records[hours_column].to_numpy(float)[idx], return_inverse=True)
-                if hours_column is not None
-                else (None, np.zeros(idx.size, dtype=np.intp))
-            )
-            trim_noise = g.normal(0.0, trim_std, size=int(flight.max()) + 1)[flight]
+            unit = unit or UnitErrors()
+            if spec.nonlinearity_fs == 0:  # the accuracy band stays as a bow
+                bow = float(g.normal(0.0, OFFSET_FROM_ACCURACY * spec.accuracy_fs))
+                unit = replace(unit, nonlinearity_fs=bow)
+            trim_noise = g.normal(0.0, trim_std, size=times.size)[flight]  # one trim a flight
         assert unit is not None  # the spec has terms, or the trim made one
         shifted = datasheet_errors(x, still, unit, temp[idx]) + drift
         if trim:
@@ -619,11 +614,11 @@ def held_out_check(
         if "monitoring_point" in evaluation_records
         else set()
     )
+    known = load_sensor_classes().get(DP_SENSOR, {})
     for rec in recommendations:
         name = rec.get("sensor")
         if name is None or rec.get("range_pa") is None:
             continue
-        known = load_sensor_classes().get(DP_SENSOR, {})
         if name not in known:
             continue
         point, trim = parse_procedure(str(rec.get("procedure", "all")), points)

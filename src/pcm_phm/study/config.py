@@ -188,10 +188,7 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False)
         cfg["feature_selection"].pop("oil_temperature_c", None)
     elif cfg["feature_selection"].get("condition_shares") is None:
         cfg["feature_selection"]["condition_shares"] = _monitor_shares(cfg["testing"])
-    no_ambient = (
-        cfg["testing"].get("usage") == "conditions" or cfg["testing"].get("climate") is False
-    )
-    if no_ambient and "procedures" not in user.get("sensor_study", {}):
+    if not _has_ambient(cfg["testing"]) and "procedures" not in user.get("sensor_study", {}):
         # no flight's ambient to trim at: the default procedures without a zero trim
         scfg = cfg["sensor_study"]
         kept = [p for p in scfg["procedures"] if "+" not in str(p)]
@@ -202,6 +199,12 @@ def load_config(path: str | os.PathLike[str] | None = None, quick: bool = False)
     _check_values(cfg)
     cfg["quick"] = bool(quick)
     return cfg
+
+
+def _has_ambient(testing: Mapping[str, Any]) -> bool:
+    """Whether a testing fleet's records hold a flight's ambient (a zero trim's temperature): a
+    mission fleet with its climate, not a conditions fleet."""
+    return testing.get("usage") != "conditions" and testing.get("climate", True) is not False
 
 
 def _load_plugins(cfg: dict[str, Any]) -> None:
@@ -288,7 +291,7 @@ def _check_values(cfg: dict[str, Any]) -> None:
     # mission fleet without climate no ambient
     mission = cfg["testing"].get("usage") != "conditions"
     points = set(cfg["testing"].get("monitoring_points", MONITORING_POINTS)) if mission else set()
-    trimmable = mission and cfg["testing"].get("climate", True) is not False
+    trimmable = _has_ambient(cfg["testing"])
     parsed = []
     for proc in procs:
         if not isinstance(proc, str):
