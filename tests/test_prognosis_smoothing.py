@@ -128,3 +128,33 @@ def test_survivors_beyond_the_band_never_make_the_move_larger() -> None:
     assert free.update(new).median == 2.0  # β alone: a move of 18 h
     out = pool.update(new, max_step=10.0)
     assert abs(out.median - 20.0) <= 10.0 + 1e-9 and pool.bounded_steps == 1
+
+
+def test_spread_scales_each_percentile_about_the_median_and_keeps_the_censored() -> None:
+    rng = np.random.default_rng(4)
+    toe = np.concatenate([100.0 + rng.gamma(2.0, 60.0, 900), np.full(100, np.inf)])
+    w = rng.uniform(0.5, 1.5, toe.size)
+    d = RULDistribution(100.0, toe, w)
+    s = d.spread(0.8)
+    m = d.median
+    assert s.median == pytest.approx(m, rel=1e-12)  # every RA is the same
+    for q in (5.0, 25.0, 75.0, 90.0):
+        assert s.percentile(q) == pytest.approx(m + 0.8 * (d.percentile(q) - m), rel=1e-12)
+    assert s.censored_fraction == pytest.approx(d.censored_fraction)
+    assert np.all(s.samples[np.isfinite(s.samples)] >= 0.0)  # RUL >= 0 stays >= 0
+    assert (s.percentile(75.0) - s.percentile(25.0)) < (d.percentile(75.0) - d.percentile(25.0))
+    assert d.spread(1.0) is d
+    mostly_censored = RULDistribution(0.0, np.array([5.0, np.inf, np.inf]), np.ones(3))
+    assert mostly_censored.spread(0.5) is mostly_censored  # no finite median to scale about
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(InputError, match="factor"):
+            d.spread(bad)
+
+
+def test_a_bad_spread_setting_names_its_field() -> None:
+    from pcm_phm.pipeline import PipelineConfig
+
+    assert PipelineConfig().rul_spread == pytest.approx(0.8)
+    for bad in (0.0, -0.5, float("nan")):
+        with pytest.raises(InputError, match="rul_spread"):
+            PipelineConfig(rul_spread=bad)

@@ -231,6 +231,9 @@ def prognose_history(
             if k_step > 0 and last is not None and t > last[0] and still:
                 bound = k_step * (t - last[0])
             dist = pool.update(dist, max_step=bound)
+        # the reported interval's width, calibrated on the development fleet (the pool keeps
+        # the uncalibrated distribution: the median and its smoothing do not change)
+        dist = dist.spread(settings.rul_spread)
         last = (t, step.degradation_mean, step.degradation_std)
         preds.append(
             _prediction_row(
@@ -318,6 +321,7 @@ def prognose_database(
     population: PopulationModel | None = None,
     rul_pool: float = 0.0,
     rul_max_step: float = 0.0,
+    rul_spread: float = 1.0,
 ) -> PrognosisResult:
     """Prognose every detected faulty history of a testing database and score it.
 
@@ -401,6 +405,14 @@ def prognose_database(
         (:class:`~pcm_phm.prognosis.smoothing.TemporalPool`: the exponentially weighted pool of
         the history's predictions so far, each conditioned on the unit running at t); 0 reports
         each prediction as it is. The particle filter's own rows are not pooled.
+    rul_max_step : float
+        Bound K of the reported median's unexplained move, a multiple of the step
+        (:meth:`~pcm_phm.prognosis.smoothing.TemporalPool.update`); 0 = off.
+    rul_spread : float
+        Factor on each reported distribution's spread about its median
+        (:meth:`~pcm_phm.prognosis.rul.RULDistribution.spread`): the calibration of the
+        intervals' width; 1 reports them as predicted. The particle filter's own rows keep
+        theirs.
 
     Every default above was chosen on the development testing database (the study's
     ``test-db``, or one of its design and size), on the feature-selection database, or from the
@@ -422,6 +434,8 @@ def prognose_database(
         raise InputError("rul_pool", rul_pool, "a weight in [0, 1)")
     if not is_number(rul_max_step) or not rul_max_step >= 0.0:
         raise InputError("rul_max_step", rul_max_step, "a multiple of the step >= 0 (0: off)")
+    if not is_number(rul_spread) or not (math.isfinite(rul_spread) and rul_spread > 0.0):
+        raise InputError("rul_spread", rul_spread, "a spread factor > 0 (1: as predicted)")
     if not (prediction_dt_fh > 0 and horizon_fh > prediction_dt_fh):
         raise InputError(
             "prediction_dt_fh/horizon_fh", (prediction_dt_fh, horizon_fh), "0 < dt < horizon"
@@ -446,7 +460,7 @@ def prognose_database(
         float(prediction_dt_fh), float(horizon_fh), start, bool(tune_noise), bool(estimate_noise),
         alpha, lam, beta, alpha_ph, threshold, int(seed if ci_seed is None else ci_seed),
         (float(critical_spread[0]), float(critical_spread[1])), float(rul_pool),
-        float(rul_max_step),
+        float(rul_max_step), float(rul_spread),
     )  # fmt: skip
 
     faulty = test_features.loc[~test_features["healthy"].astype(bool)]

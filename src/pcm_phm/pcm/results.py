@@ -72,6 +72,7 @@ class PrognosisSettings:
     critical_spread: tuple[float, float] = (1.0, 0.0)
     rul_pool: float = 0.0
     rul_max_step: float = 0.0
+    rul_spread: float = 1.0
 
 
 @dataclass

@@ -12,6 +12,7 @@ This module imports no numpy: the API and the command line read it at their star
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import Field, dataclass, field, fields
 from typing import Any
@@ -42,6 +43,14 @@ bench/rul_pooling.py --dir study-output --betas 0.5 --multiples 5 10 20``): ra_l
 K = off / 5 / 10 / 20 (F_co) and 0.906 (F_AS), coverage and α-λ unchanged to 0.001; F_co steps
 above 10 x Δt that the estimate does not explain 5 / 0 / 0 / 7 (F_AS 0 throughout); 10 is the
 largest K with none, the smallest multiple the smoothness figures count."""
+RUL_SPREAD = 0.8
+"""Default factor on the reported RUL distribution's spread about its median [-]
+(:meth:`~pcm_phm.prognosis.rul.RULDistribution.spread`: the calibration of the intervals'
+width; the median, so every RA, does not move). Chosen on the development fleet only (``python
+bench/rul_spread.py --dir study-output``, the study's development predictions with the factor 1):
+90 % coverage 0.969 / 0.951 / 0.908 / 0.852 (F_co) and 0.977 / 0.960 / 0.931 / 0.892 (F_AS) at
+1 / 0.9 / 0.8 / 0.7; 0.8 is the factor of the grid whose mean coverage over the two features is
+nearest 0.90 (0.920; 0.7: 0.872)."""
 THRESHOLDS = ("critical", "zone")
 DEFAULT_MODEL = "occlusion"  # pcm_phm.pcm.models.DEFAULT_MODEL (not imported: numba)
 
@@ -168,6 +177,13 @@ class PipelineConfig:
         doc=":meth:`~pcm_phm.prognosis.smoothing.TemporalPool.update` (``max_step``); only with "
         "``rul_pool`` > 0.",
     )  # fmt: skip
+    rul_spread: float = setting(
+        RUL_SPREAD, "factor on each reported RUL distribution's spread about its median (the "
+        "calibration of the intervals' width; the median does not move); 1 reports the "
+        "intervals as predicted", unit="-",
+        doc=":meth:`~pcm_phm.prognosis.rul.RULDistribution.spread`; the particle filter's own "
+        "rows keep theirs.",
+    )  # fmt: skip
     model: str = setting(
         DEFAULT_MODEL, "degradation model of the prognosis (built in: occlusion, the filter's "
         "clogging model; a plug-in registers others)", flag="--model",
@@ -198,6 +214,9 @@ class PipelineConfig:
             raise InputError("rul_pool", self.rul_pool, "a weight in [0, 1)")
         if not is_number(self.rul_max_step) or not self.rul_max_step >= 0.0:
             raise InputError("rul_max_step", self.rul_max_step, "a multiple of the step >= 0")
+        sp = self.rul_spread
+        if not is_number(sp) or not (math.isfinite(sp) and sp > 0.0):
+            raise InputError("rul_spread", sp, "a spread factor > 0 (1: as predicted)")
         w = self.oil_temperature_window_c
         if w is not None and not (len(w) == 2 and float(w[0]) < float(w[1])):
             raise InputError(

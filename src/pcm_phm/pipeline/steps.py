@@ -89,7 +89,7 @@ class PrognosisStep:
     ----------
     factory : ModelFactory
         The degradation model's factory (:data:`pcm_phm.pcm.MODELS`).
-    particles, seed, method, threshold, tune_noise, rul_pool, rul_max_step
+    particles, seed, method, threshold, tune_noise, rul_pool, rul_max_step, rul_spread
         The filter's settings (:class:`~pcm_phm.pipeline.PipelineConfig`).
     """
 
@@ -101,6 +101,7 @@ class PrognosisStep:
     tune_noise: bool = True
     rul_pool: float = 0.0
     rul_max_step: float = 0.0
+    rul_spread: float = 1.0
 
     @classmethod
     def from_config(cls, config: PipelineConfig) -> PrognosisStep:
@@ -112,7 +113,7 @@ class PrognosisStep:
         c = config
         return cls(
             get_model(c.model), c.particles, c.seed, c.method, c.threshold, c.tune_noise,
-            c.rul_pool, c.rul_max_step,
+            c.rul_pool, c.rul_max_step, c.rul_spread,
         )  # fmt: skip
 
     def run(
@@ -139,5 +140,5 @@ class PrognosisStep:
             seed=self.seed, method=self.method, threshold=self.threshold,
             tune_noise=self.tune_noise, critical_spread=critical_spread, progress=progress,
             workers=workers, population=population, factory=self.factory, rul_pool=self.rul_pool,
-            rul_max_step=self.rul_max_step,
+            rul_max_step=self.rul_max_step, rul_spread=self.rul_spread,
         )  # fmt: skip

@@ -14,6 +14,7 @@ Weighted statistics (vocabulary as in ProgPy's ``UncertainData``):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -126,6 +127,24 @@ class RULDistribution:
         """Probability mass [-] of the RUL in [lo, hi]."""
         s = self.samples
         return float(self.weights[(s >= lo) & (s <= hi)].sum())
+
+    def spread(self, factor: float) -> RULDistribution:
+        """The distribution with every finite RUL sample's distance from the median scaled by
+        ``factor`` (> 0): r' = m + factor (r − m). The median, the weights and the censored
+        samples stay; each percentile q moves to m + factor (q − m) exactly (the map is
+        monotone). ``factor`` < 1 narrows intervals that are too wide (a calibration of their
+        width, :data:`pcm_phm.pipeline.config.RUL_SPREAD`); RUL samples ≥ 0 stay ≥ 0. Itself at
+        1, or when the median is censored."""
+        if not isinstance(factor, int | float) or not math.isfinite(factor) or factor <= 0:
+            raise InputError("factor", factor, "a finite spread factor > 0")
+        m = float(self.median)
+        if factor == 1.0 or not math.isfinite(m):
+            return self
+        r = self.samples
+        finite = np.isfinite(r)
+        toe = self.time_of_event.copy()
+        toe[finite] = self.t_prediction + m + factor * (r[finite] - m)
+        return RULDistribution(self.t_prediction, toe, self.weights, self.method)
 
     @classmethod
     def mixture(cls, parts: Sequence[RULDistribution], weights: Sequence[float]) -> RULDistribution:
