@@ -431,7 +431,7 @@ def resolve_faults(faults: Iterable[Fault | str], params: PCMParams) -> tuple[Fa
             raise InputError(
                 "faults",
                 str(f),
-                f"no ramp for {f.kind} (a kind that grows: not one of {list(STEP_ONLY)})",
+                f"no ramp for {f.kind}: a step (drop @...fh; {list(STEP_ONLY)} cannot grow)",
             )
         key = (f.kind, f.where)
         if key in seen:

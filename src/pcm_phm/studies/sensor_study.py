@@ -303,7 +303,9 @@ def parse_procedure(
     allowed = sorted(MONITORING_POINTS if known is None else known)
     if (plus and trim != "zero_trim") or (point != "all" and point not in allowed):
         raise InputError(
-            field, text, f"one of {['all', *allowed]}, each optionally with '+zero_trim'"
+            field,
+            text,
+            f"all or a monitoring point of {allowed}, each optionally followed by +zero_trim",
         )
     return (None if point == "all" else point), trim == "zero_trim"
 
