@@ -10,6 +10,7 @@ import pytest
 from pcm_phm.campaigns.plans import history_life
 from pcm_phm.campaigns.plans import testing_plan as make_testing_plan
 from pcm_phm.errors import InputError
+from pcm_phm.scenarios.debris_sources import SOURCES, default_debris_sources, source_transport
 from pcm_phm.scenarios.missions import UnitUsage, default_missions
 from pcm_phm.scenarios.usage import (
     ThermalModel,
@@ -130,7 +131,14 @@ def test_a_mission_testing_database() -> None:
     eol, phi_crit = float(df["eol_fh"].iloc[0]), float(df["phi_crit"].iloc[0])
     life = history_life(plan, 0)  # the same unit and flights without the snapshots
     assert life["eol_fh"] == eol and life["phi_crit"] == phi_crit
-    assert (df["particle_diameter_m"] == life["particle_diameter_m"]).all()
+    # the deposit's Sauter diameter: between the sources' captured ones, the life's at its end
+    _, d32 = source_transport(default_debris_sources())
+    assert df["particle_diameter_m"].between(d32.min(), d32.max()).all()
+    assert d32.min() <= life["particle_diameter_m"] <= d32.max()
+    # every source's captured debris, summing to the total
+    parts = df[[f"wear_volume_{s}_m3" for s in SOURCES]].sum(axis=1)
+    np.testing.assert_allclose(parts, df["wear_volume_m3"], rtol=1e-9, atol=1e-20)
+    assert (df.groupby("time_fh")["wear_volume_pump_m3"].first().diff().dropna() > 0).all()
     # one flight, one activity: the ground run and the in-flight snapshot of a step share it
     per_step = df.groupby("time_fh")[["flight", "flight_activity"]].nunique()
     assert (per_step == 1).all().all()
@@ -155,20 +163,16 @@ def test_a_conditions_fleet_life_is_its_histories() -> None:
 
 
 def test_a_units_particle_size_sets_how_fast_its_debris_clogs() -> None:
-    """Per-unit particle size: without spread every unit has the debris model's diameter; with
-    it they differ; finer debris occludes more per captured volume (blocking ~ 1/d, the deposit's
-    Carman-Kozeny resistance ~ 1/d^2), so the same wear means a shorter life."""
+    """Per-unit debris sizes (the debris-source table's spread): two units' deposits differ;
+    finer debris occludes more per captured volume (blocking ~ 1/d, the deposit's Carman-Kozeny
+    resistance ~ 1/d^2), so the same wear means a shorter life. The former imposed spread
+    (``particle_size_rel_std``) is refused with where the spread now lives."""
     import dataclasses
 
     from pcm_phm.physics.params import default_params
     from pcm_phm.scenarios.debris import DebrisModel, occlusion_from_debris
 
     base = {"usage": "missions", "duration_s": 0.2, "step_fh": 500.0}
-    plan0 = make_testing_plan(
-        2, 0, seed=8, config={"testing": {**base, "particle_size_rel_std": 0.0}}
-    )
-    d0 = [history_life(plan0, i)["particle_diameter_m"] for i in range(2)]
-    assert d0 == [DebrisModel().particle_diameter_m] * 2
     plan = make_testing_plan(2, 0, seed=8, config={"testing": base})
     d = [history_life(plan, i)["particle_diameter_m"] for i in range(2)]
     assert d[0] != d[1]
@@ -177,6 +181,9 @@ def test_a_units_particle_size_sets_how_fast_its_debris_clogs() -> None:
     fine = occlusion_from_debris(v, p, dataclasses.replace(m, particle_diameter_m=4e-6))
     coarse = occlusion_from_debris(v, p, dataclasses.replace(m, particle_diameter_m=6e-6))
     assert (fine > coarse).all()
+    np.testing.assert_allclose(occlusion_from_debris(v, p, m, np.full(3, 4e-6)), fine)
+    with pytest.raises(InputError, match="particle_size_rel_std.*debris_sources.toml"):
+        make_testing_plan(2, 0, config={"testing": {**base, "particle_size_rel_std": 0.1}})
 
 
 def test_mission_configuration_errors_and_life_statistics() -> None:
@@ -184,10 +191,6 @@ def test_mission_configuration_errors_and_life_statistics() -> None:
         make_testing_plan(1, 0, config={"testing": {"usage": "mission"}})
     with pytest.raises(InputError, match="monitoring_points"):
         make_testing_plan(1, 0, config={"testing": {"usage": "missions", "monitoring_points": []}})
-    with pytest.raises(InputError, match="particle_size_rel_std"):
-        make_testing_plan(
-            1, 0, config={"testing": {"usage": "missions", "particle_size_rel_std": -0.1}}
-        )
     with pytest.raises(InputError, match="monitoring_points"):
         make_testing_plan(
             1, 0, config={"testing": {"usage": "missions", "monitoring_points": ["hover"]}}
@@ -263,7 +266,7 @@ def test_a_flight_log_stops_once_its_history_has_all_it_reads() -> None:
         plan, unit, np.random.default_rng(streams[3]), phi_crit, min_fh=math.inf
     )
     n = len(short.start_fh)
-    assert full.end_fh[-1] >= plan.config["max_fh"] > 2.0 * short.end_fh[-1]
+    assert full.end_fh[-1] >= plan.config["max_fh"] > short.end_fh[-1]
     assert short.mission == full.mission[:n] and short.phases == full.phases[:n]
     np.testing.assert_array_equal(short.ambient_c, full.ambient_c[:n])
     np.testing.assert_array_equal(phi_s, phi_f[: len(phi_s)])
@@ -272,7 +275,9 @@ def test_a_flight_log_stops_once_its_history_has_all_it_reads() -> None:
     t_hazard = short.knots_fh[np.nonzero(phi_s > hazard_hi)[0][0]]
     last_snapshot = math.ceil((t_hazard + plan.config["extra_fh_after_hazard"]) / 125.0) * 125.0
     assert short.end_fh[-1] > last_snapshot
+    # and it stops within a few flights of the two steps past it
+    assert short.end_fh[-1] < last_snapshot + 2 * 125.0 + 10.0
     # a stop rule on the hours alone: the log ends with the first flight past them
     usage = UnitUsage(dict(LIB.fleet.mission_mix), 1.0, 1.0)
-    few = fly(usage, LIB, _rates(), 500.0, np.random.default_rng(8), stop=lambda t, v: t >= 50.0)
+    few = fly(usage, LIB, _rates(), 500.0, np.random.default_rng(8), stop=lambda t, v, d: t >= 50.0)
     assert few.end_fh[-1] >= 50.0 > few.end_fh[-2]

@@ -51,6 +51,8 @@ SENSOR_COLUMNS = (
     "x_tra_m",
     "reservoir_level_m3",
     "low_pressure_switch",
+    "lp_filter_indicator",
+    "oil_level_switch",
 )
 TRUTH_COLUMNS = (
     "true_q_pump_m3s",
@@ -69,6 +71,16 @@ TRUTH_COLUMNS = (
     "true_v_mra3_m_s",
     "true_v_tra_m_s",
 )
+
+
+def lp_indicator(
+    dp_lp_pa: NDArray[np.float64], oil_c: float, setting_pa: float, lockout_c: float
+) -> NDArray[np.bool_]:
+    """The LP filter's pop-up dP indicator over a record: it pops at the first sample whose dP
+    ``dp_lp_pa`` [Pa] exceeds ``setting_pa`` with the oil at or above ``lockout_c`` (its thermal
+    lockout holds it below) and stays popped (a latched button, reset by hand)."""
+    tripped = (np.asarray(dp_lp_pa) > setting_pa) & (oil_c >= lockout_c)
+    return np.asarray(np.maximum.accumulate(tripped), dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -365,6 +377,10 @@ def simulate(
         "reservoir_level_m3", c("v_reservoir_m3"), s.reservoir_level
     )
     sensors["low_pressure_switch"] = truth["true_p_supply_pa"] < s.pressure_switch_pa
+    sensors["lp_filter_indicator"] = lp_indicator(
+        c("p7_pa") - c("p_reservoir_pa"), temp, s.lp_indicator_dp_pa, s.lp_indicator_lockout_c
+    )
+    sensors["oil_level_switch"] = c("v_reservoir_m3") < s.oil_level_switch_m3
     extra = simulated_sensors()  # after the simulator's own: their draws come after theirs
     if extra:
         signals = {**truth, **{name: c(name) for name in nw.CHANNELS}, "time_s": t}

@@ -35,7 +35,7 @@ def run_maintenance(
     inspection_interval_fh: float = 100.0,
     intervals_fh: Sequence[float] | None = None,
     p_values: Sequence[float] | None = None,
-    margin_fh: float = 25.0,
+    margin_fh: float = 50.0,
     costs: PathLike | None = None,
     seed: int = 0,
     overwrite: bool = False,
@@ -77,10 +77,11 @@ def run_maintenance(
     inspection_interval_fh : float, default 100
         Flight hours between inspections [fh] (a multiple of the flight hours per day).
     intervals_fh : list of float, optional
-        Scheduled intervals to sweep [fh]; default 500-3000 fh (the manual 1200 fh is always in).
+        Scheduled intervals to sweep [fh]; default 1000-6000 fh (the manual 3000 fh and its
+        conservative 1500 and 750 fh are always in).
     p_values : list of float, optional
         Risk thresholds of the condition-based sweep [-]; default 0.001-0.5.
-    margin_fh : float, default 25
+    margin_fh : float, default 50
         Margin added to the condition-based look-ahead [fh] (one snapshot step).
     costs : path, optional
         A cost table (TOML, the layout of ``pcm_phm/maintenance/costs.toml``, the default).

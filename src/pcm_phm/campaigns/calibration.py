@@ -5,6 +5,7 @@ coefficient, the spread of a unit's critical degradation and a unit's own critic
 from __future__ import annotations
 
 import functools
+from dataclasses import replace
 
 import numpy as np
 
@@ -22,22 +23,50 @@ NOMINAL_SNAPSHOTS = 8  # its snapshots per condition (the table's scatter then a
 
 @functools.lru_cache(maxsize=4)
 def _mission_wear_coefficient(phi_crit: float) -> float:
-    """Archard coefficient [-] with which the nominal unit (nominal parameters, pilot and
-    environment intensities 1) flying the fleet's nominal mission mix reaches ``phi_crit`` at
-    the debris model's ``target_eol_fh``: its phases' simulated rates at k = 1
-    (:data:`NOMINAL_PHASE_SNAPSHOTS` snapshots each, seed :data:`NOMINAL_RATE_SEED`)."""
-    from pcm_phm.campaigns.debris_rates import phase_rate_table
+    """Archard coefficient [-] with which the nominal unit (nominal parameters and debris
+    parameters, pilot and environment intensities 1, every phase at its condition's mean oil
+    temperature) flying the fleet's nominal mission mix reaches ``phi_crit`` at the debris
+    model's ``target_eol_fh``: its phases' simulated wear per source at k = 1
+    (:data:`NOMINAL_PHASE_SNAPSHOTS` snapshots each, seed :data:`NOMINAL_RATE_SEED`), what the HP
+    filter captures of it and of the servicing fluid's particles
+    (:mod:`pcm_phm.scenarios.debris_sources`). The deposit's diameter depends on the sources'
+    shares, so on k: three fixed-point steps (converged to 1e-6)."""
+    from pcm_phm.campaigns.debris_rates import phase_source_rates
+    from pcm_phm.scenarios.debris_sources import (
+        default_debris_sources,
+        effective_diameter,
+        film_factor,
+        source_transport,
+    )
     from pcm_phm.scenarios.missions import UnitUsage, default_missions
     from pcm_phm.scenarios.usage import nominal_mission_rate
 
     params, conditions, _, debris = _context()
+    src = default_debris_sources()
     lib = default_missions()
     nominal = UnitUsage(dict(lib.fleet.mission_mix), 1.0, 1.0)
-    rates = phase_rate_table(
-        params, conditions, debris, lib, nominal, NOMINAL_RATE_SEED, NOMINAL_PHASE_SNAPSHOTS
-    )
-    per_fh = nominal_mission_rate(lib, rates, nominal.mission_mix)
-    return debris_for_occlusion(phi_crit, params, debris) / (per_fh * debris.target_eol_fh)
+    raw = phase_source_rates(
+        params, conditions, src, lib, nominal, NOMINAL_RATE_SEED, np.ones(2),
+        NOMINAL_PHASE_SNAPSHOTS,
+    )  # fmt: skip
+    fluid = get_fluid(params.fluid.name)
+    mu_ref = float(fluid.dynamic_viscosity_pa_s(src.film_reference_c))
+    rates = {}
+    for (m, p), r in raw.items():
+        t_c = conditions[lib.mission(m).phases[p].condition].oil_temperature_mean_c
+        mu = float(fluid.dynamic_viscosity_pa_s(t_c))
+        rates[(m, p)] = r * float(film_factor(mu, mu_ref, src.film_exponent))
+    wear_per_fh = np.asarray(nominal_mission_rate(lib, rates, nominal.mission_mix))  # type: ignore[arg-type]
+    capture, d32 = source_transport(src)
+    ingress_per_fh = src.external_leak_m3_per_fh * src.fluid_particle_volume_fraction
+    target = debris.target_eol_fh
+    k = debris_for_occlusion(phi_crit, params, debris) / (float(capture[:2] @ wear_per_fh) * target)
+    for _ in range(3):
+        captured = capture * np.append(k * wear_per_fh, ingress_per_fh)
+        d = float(effective_diameter(captured, d32, float(d32.max())))
+        v_crit = debris_for_occlusion(phi_crit, params, replace(debris, particle_diameter_m=d))
+        k = (v_crit / target - captured[2]) / float(capture[:2] @ wear_per_fh)
+    return float(k)
 
 
 CRITICAL_SPREAD_UNITS = 400

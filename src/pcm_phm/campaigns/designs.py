@@ -30,7 +30,6 @@ from pcm_phm.campaigns.plan_config import (
     KIND_TEST,
     MISSION_MAX_FH,
     MONITORING_POINTS,
-    PARTICLE_SIZE_REL_STD,
     TEST_DEFAULTS,
     USAGES,
     _check_int,
@@ -45,6 +44,7 @@ from pcm_phm.errors import InputError
 from pcm_phm.physics.params import default_params
 from pcm_phm.scenarios.conditions import Condition
 from pcm_phm.scenarios.debris import calibrate_wear_coefficient
+from pcm_phm.scenarios.debris_sources import default_debris_sources
 
 
 def condition_counts(
@@ -187,9 +187,12 @@ def testing_plan(
                     "config.testing.in_flight_step_fh", every,
                     f"a whole multiple of step_fh ({cfg['step_fh']} fh)",
                 )  # fmt: skip
-        psd = cfg.setdefault("particle_size_rel_std", PARTICLE_SIZE_REL_STD)
-        if isinstance(psd, bool) or not isinstance(psd, int | float) or not 0.0 <= psd <= 1.0:
-            raise InputError("config.testing.particle_size_rel_std", psd, "a number in [0, 1]")
+        if "particle_size_rel_std" in cfg:  # the debris sources' own spread replaced it
+            raise InputError(
+                "config.testing.particle_size_rel_std", cfg["particle_size_rel_std"],
+                "nothing: a unit's debris sizes vary by the debris-source table's [spread] "
+                "size_rel_std (pcm_phm/scenarios/debris_sources.toml)",
+            )  # fmt: skip
         climate = cfg.setdefault("climate", True)
         if not isinstance(climate, bool):
             raise InputError("config.testing.climate", climate, "true or false")
@@ -212,6 +215,8 @@ def testing_plan(
         "package_version": __version__,
         "debris": asdict(debris),
     }
+    if usage == "missions":
+        full["debris_sources"] = asdict(default_debris_sources())
     if usage == "missions":
         full["missions_table"] = hashlib.sha256(
             resources.files("pcm_phm.scenarios").joinpath("missions.toml").read_bytes()

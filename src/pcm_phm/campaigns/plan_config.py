@@ -46,16 +46,17 @@ FS_DEFAULTS: dict[str, Any] = {
 # its records span the climate's cold ground runs and hot days, so the healthy baseline and the
 # measurement model must cover every temperature the monitor accepts.
 # The time settings of a history are in proportion to the design life (DebrisModel.target_eol_fh,
-# 3000 fh): a snapshot every 25 fh is ~120 snapshots a life, as the paper's scale (1200 fh, every
-# 10 fh) had; max_fh 2.5 design lives; two steps past the hazard band.
+# 6000 fh): a snapshot every 50 fh is ~120 snapshots a life, as the paper's scale (1200 fh, every
+# 10 fh) had; max_fh 2.5 design lives; two steps past the hazard band (each doubled with the
+# 3000 -> 6000 fh calibration of 2026-12-20, as they had moved x 2.5 with 1200 -> 3000 fh).
 TEST_DEFAULTS: dict[str, Any] = {
     "histories": 50,
     "healthy_histories": 25,
-    "step_fh": 25.0,
+    "step_fh": 50.0,
     "duration_s": 1.0,
     "windows": 2,
-    "max_fh": 7500.0,
-    "extra_fh_after_hazard": 50.0,
+    "max_fh": 15000.0,
+    "extra_fh_after_hazard": 100.0,
 }
 DEBRIS_SOURCES = ("closed_form", "simulated")
 """``[testing] debris_source`` (the missions' first step, docs/missions.md): ``"closed_form"``
@@ -77,20 +78,16 @@ monitor would use); ``in_flight``, an airborne phase at a random instant of the 
 ``[testing] in_flight_step_fh`` (a whole multiple of ``step_fh``) the in-flight snapshot is
 taken only every that many flight hours (the ground run still every step); the draws of every
 snapshot are those of the every-step database."""
-PARTICLE_SIZE_REL_STD = 0.2
-"""A mission fleet's unit-to-unit lognormal spread of its debris' mean particle diameter [-]
-(estimate: the wear mechanism and the LP filter's cut differ between units; the layer-1 blocking
-scales as 1/d and the deposit's Carman-Kozeny resistance as 1/d^2, so the life depends on it)."""
-MISSION_MAX_FH = 15000.0
+MISSION_MAX_FH = 30000.0
 """A mission fleet's longest history [h] unless ``max_fh`` is given (5 design lives): its lives
 spread further than the conditions fleet's (0.3-3 design lives over 100 units,
 ``bench/fleet_life.py``), and a unit still flying at ``max_fh`` has no end of life to predict."""
 FAULT_DEFAULTS: dict[str, Any] = {
-    "step_fh": 25.0,  # the testing database's step
+    "step_fh": 50.0,  # the testing database's step
     "duration_s": 1.0,
     "windows": 2,
-    "healthy_max_fh": 750.0,  # a history: 750 fh (30 snapshots) of a healthy filter
-    "onset_fh": 250.0,  # the fault appears after the detector's reference records (docs/faults.md)
+    "healthy_max_fh": 1500.0,  # a history: 1500 fh (30 snapshots) of a healthy filter
+    "onset_fh": 500.0,  # the fault appears after the detector's reference records (docs/faults.md)
 }
 
 
@@ -114,6 +111,7 @@ def _tables_digest() -> str:
         ("pcm_phm.scenarios", "conditions.toml"),
         ("pcm_phm.scenarios", "uncertainty.toml"),
         ("pcm_phm.scenarios", "missions.toml"),
+        ("pcm_phm.scenarios", "debris_sources.toml"),
     ):
         table = tomllib.loads(resources.files(pkg).joinpath(name).read_text(encoding="utf-8"))
         h.update(name.encode())

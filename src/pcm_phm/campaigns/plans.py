@@ -52,7 +52,6 @@ from pcm_phm.campaigns.plan_config import (
     KIND_TEST,
     MISSION_MAX_FH,
     MONITORING_POINTS,
-    PARTICLE_SIZE_REL_STD,
     TEST_DEFAULTS,
     USAGES,
 )
@@ -78,7 +77,6 @@ __all__ = [
     "NOMINAL_PHASE_SNAPSHOTS",
     "NOMINAL_RATE_SEED",
     "NOMINAL_SNAPSHOTS",
-    "PARTICLE_SIZE_REL_STD",
     "TEST_DEFAULTS",
     "USAGES",
     "Plan",

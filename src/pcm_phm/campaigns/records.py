@@ -88,6 +88,9 @@ def window_records(
                 "q_actuators_lvdt_m3s": float(np.mean(q_lvdt[sl])),
                 "t_oil_c": float(np.mean(s["t_oil_c"][sl])),
                 "p_supply_pa": float(np.mean(s["p_supply_pa"][sl])),
+                # the on/off indicators: 1 if on at any sample of the window
+                "lp_filter_indicator": float(np.any(s["lp_filter_indicator"][sl])),
+                "oil_level_switch": float(np.any(s["oil_level_switch"][sl])),
                 "true_q_hp_filter_m3s": float(np.mean(tr["true_q_hp_filter_m3s"][sl])),
                 "true_dp_hp_filter_pa": float(np.mean(tr["true_dp_hp_filter_pa"][sl])),
                 "true_mu_pa_s": float(np.mean(tr["true_mu_pa_s"][sl])),

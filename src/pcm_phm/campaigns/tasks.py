@@ -170,7 +170,7 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
     if missions:
         from pcm_phm.scenarios.usage import ThermalModel, monitoring_instant
 
-        usage, log = flown
+        usage, log, d_eff = flown
         thermal = ThermalModel()
     hazard_hi = _end_occlusion(plan, phi_crit)
     if healthy:
@@ -232,8 +232,9 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
                     "monitoring_point": str(point),
                     "wear_volume_m3": 0.0 if healthy else float(log.wear_at(float(tk))),
                     "ambient_c": amb, "since_flight_start_s": since_s,
-                    "particle_diameter_m": d_unit, "flight": flight,
-                    "flight_activity": float(log.activity[flight]),
+                    "particle_diameter_m": float(np.interp(tk, log.knots_fh, d_eff)),
+                    "flight": flight, "flight_activity": float(log.activity[flight]),
+                    **_source_volumes(log, float(tk), healthy),
                 }  # fmt: skip
             else:
                 cond = conditions[cond_h[min(int(tk), len(cond_h) - 1)]]
@@ -252,6 +253,15 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
                               extra)
             )  # fmt: skip
     return pd.DataFrame(rows)
+
+
+def _source_volumes(log: Any, t_fh: float, healthy: bool) -> dict[str, float]:
+    """``wear_volume_<source>_m3``: the debris of each source the HP filter has captured by
+    ``t_fh`` [m^3] (they sum to ``wear_volume_m3``; 0 for a healthy filter's history)."""
+    from pcm_phm.scenarios.debris_sources import SOURCES
+
+    v = np.zeros(len(SOURCES)) if healthy else log.captured_at(t_fh)
+    return {f"wear_volume_{s}_m3": float(x) for s, x in zip(SOURCES, v, strict=True)}
 
 
 def _history_rows(

@@ -65,13 +65,13 @@ def register(subparsers: Any) -> None:
     )  # fmt: skip
     p.add_argument(
         "--intervals", type=_floats, default=None, metavar="T1,T2",
-        help="scheduled intervals to sweep [fh] (default 500-3000; 1200 always in)",
+        help="scheduled intervals to sweep [fh] (default 1000-6000; 3000, 1500, 750 always in)",
     )  # fmt: skip
     p.add_argument(
         "--p-values", type=_floats, default=None, metavar="P1,P2",
         help="risk thresholds of the condition-based sweep (default 0.001-0.5)",
     )  # fmt: skip
-    p.add_argument("--margin", type=float, default=25.0, metavar="FH", help="look-ahead margin")
+    p.add_argument("--margin", type=float, default=50.0, metavar="FH", help="look-ahead margin")
     p.add_argument("--costs", default=None, metavar="FILE", help="cost table (TOML)")
     p.add_argument("--seed", type=seed_arg, default=0, help="seed of the fleet and bootstrap")
     add_json(p, "the result")

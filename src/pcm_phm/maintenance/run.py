@@ -55,28 +55,33 @@ from pcm_phm.maintenance.policies import (
     weibull_optimal_interval,
 )
 from pcm_phm.reprs import short_repr
+from pcm_phm.scenarios.debris import INTERVAL_FH
 
 SCHEDULED_INTERVALS_FH = (
-    500.0,
-    600.0,
-    800.0,
     1000.0,
     1200.0,
-    1500.0,
-    1800.0,
+    1600.0,
     2000.0,
     2400.0,
     3000.0,
+    3600.0,
+    4000.0,
+    4800.0,
+    6000.0,
 )
-"""The scheduled sweep [fh]: multiples of the default inspection interval up to the 3000 fh design
-life of the debris model (``scenarios.debris.NOMINAL_LIFE_FH``)."""
-MANUAL_INTERVAL_FH = 1200.0
-"""The interval a conservative maintenance manual would give [fh]; estimate: 40 % of the 3000 fh
-design life (no published interval exists for this PCM filter; AC 43.13-1B's 3000 h is the
-life of an element in the absence of one, the mean this fleet is calibrated to)."""
+"""The scheduled sweep [fh]: multiples of the default inspection interval up to the 6000 fh design
+life of the debris model (``scenarios.debris.NOMINAL_LIFE_FH``; the sweep doubled with it)."""
+MANUAL_INTERVAL_FH = INTERVAL_FH
+"""The interval of the manual [fh]: AC 43.13-1B's 3000 h for a pressure-filter element without
+type instructions (``scenarios.debris.INTERVAL_FH``), the age by which the fleet is calibrated
+to clog ``CLOG_SHARE`` (5 %) of its elements."""
+CONSERVATIVE_FACTORS = (2.0, 4.0)
+"""The sensitivity of the saving to how conservative the interval is [-]: condition-based
+replacement is also set against the manual interval divided by each factor (1500 and 750 fh:
+an interval 2x or 4x more conservative than the age at which 5 % clog); always in the sweep."""
 P_SWEEP = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 """Risk thresholds p of the condition-based sweep [-] (1000 particles resolve 0.001)."""
-CBM_MARGIN_FH = 25.0
+CBM_MARGIN_FH = 50.0
 """Margin m added to the look-ahead [fh]; estimate: one snapshot step (the prediction's age)."""
 METRICS = (
     "cost_per_fh", "life_used_fraction", "in_flight_events_per_1e5_fh",
@@ -292,7 +297,9 @@ def run_on_study(
     names = check_policies(policies)
     spec = spec if spec is not None else FleetSpec()
     costs = costs if costs is not None else load_costs()
-    intervals = sorted({float(t) for t in (*intervals_fh, MANUAL_INTERVAL_FH)})
+    intervals = sorted(
+        {float(t) for t in (*intervals_fh, MANUAL_INTERVAL_FH, *_conservative_intervals())}
+    )
     for t in intervals:
         Scheduled(t, spec)  # checks the value
     for p in p_values:
@@ -382,6 +389,11 @@ def span_warning(spec: FleetSpec, *fleets: FleetLives) -> str | None:
     )
 
 
+def _conservative_intervals() -> tuple[float, ...]:
+    """The manual interval divided by each of :data:`CONSERVATIVE_FACTORS` [fh]."""
+    return tuple(MANUAL_INTERVAL_FH / f for f in CONSERVATIVE_FACTORS)
+
+
 def _savings(
     dev_t: pd.DataFrame,
     ev_t: pd.DataFrame,
@@ -397,6 +409,10 @@ def _savings(
     comparators.append(("weibull_optimal", int(w[0]) if len(w) else None))
     manual = np.flatnonzero(dev_t["manual"].to_numpy(dtype=bool))
     comparators.append(("manual interval", int(manual[0]) if len(manual) else None))
+    sched = dev_t["name"].to_numpy() == "scheduled"
+    for f, t in zip(CONSERVATIVE_FACTORS, _conservative_intervals(), strict=True):
+        hit = np.flatnonzero(sched & np.isclose(dev_t["parameter"].to_numpy(dtype=float), t))
+        comparators.append((f"manual interval / {f:g}", int(hit[0]) if len(hit) else None))
     for label, ic in comparators:
         if ic is None or not len(cbm):
             continue

@@ -305,8 +305,8 @@ def prognose_database(
     resampler: str = "systematic",  # standard SIR choice (Douc & Cappé 2005), not tuned
     ess_threshold: float | None = None,  # resample every step (plain SIR), not tuned
     method: str = "first_passage",  # study config [prognosis] method
-    prediction_dt_fh: float = 12.5,  # numerical step [fh], half the 25 fh snapshot step; not tuned
-    horizon_fh: float = 25_000.0,  # > 8 x the 3000 fh design life (debris model); not tuned
+    prediction_dt_fh: float = 25.0,  # numerical step [fh], half the 50 fh snapshot step; not tuned
+    horizon_fh: float = 50_000.0,  # > 8 x the 6000 fh design life (debris model); not tuned
     start: str = "install",  # development DB (a new filter is known to be clean)
     tune_noise: bool = True,  # development DB (figures in the docstring)
     estimate_noise: bool = True,  # development DB

@@ -27,12 +27,12 @@ SIGNATURES = (
     "d_filter_jump",
     "d_filter_trend",
 )
-REFERENCE_FH = 250.0
-"""A history's own reference: its first 250 fh, 10 snapshots at the databases' 25 fh step (the
-fault database's onset is at 250 fh, after it; in service, the first 250 fh after a filter
-change or a repair)."""
-WINDOW_FH = 125.0
-"""Trailing window of a signature: 5 snapshots of 2 records at the databases' 25 fh step (a
+REFERENCE_FH = 500.0
+"""A history's own reference: its first 500 fh, 10 snapshots at the databases' 50 fh step (the
+fault database's onset is at 500 fh, after it; in service, the first 500 fh after a filter
+change or a repair; doubled with the 6000 fh design life, as the step)."""
+WINDOW_FH = 250.0
+"""Trailing window of a signature: 5 snapshots of 2 records at the databases' 50 fh step (a
 design estimate, not tuned: enough records for a slope, short against a fault's onset)."""
 _NEEDED = ("dp_hp_filter_pa", "q_orifice_m3s", "q_actuators_lvdt_m3s", "p_supply_pa", "t_oil_c")
 

@@ -246,6 +246,9 @@ class SensorParams:
     lvdt: SensorSpec
     reservoir_level: SensorSpec
     pressure_switch_pa: float  # low-pressure switch threshold (gauge) [Pa]
+    lp_indicator_dp_pa: float  # LP filter pop-up dP indicator setting [Pa]
+    lp_indicator_lockout_c: float  # its thermal lockout: no indication below [degC]
+    oil_level_switch_m3: float  # the on/off level switch reads low below this volume [m^3]
 
 
 @dataclass(frozen=True)

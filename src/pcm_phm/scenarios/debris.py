@@ -31,12 +31,28 @@ from pcm_phm.physics.params import PCMParams
 from pcm_phm.scenarios.conditions import ACTUATORS, NOMINAL_SUPPLY_PA, Condition
 
 SECONDS_PER_HOUR = 3600.0
-NOMINAL_LIFE_FH = 3000.0
-"""The nominal unit's life [fh]: FAA AC 43.13-1B §9-28's recommended service life of hydraulic
-pressure-filter elements "in the absence of specific replacement instructions" (3000 h; return
-filters 1500 h, case-drain filters 600 h). No life is published for this PCM's element, so it is an
-estimate; the fleet's lives are what its flying gives around it (docs/missions.md). The paper's own
-example, and this project's calibration before, was 1200 h."""
+INTERVAL_FH = 3000.0
+"""The replacement interval of the HP element [fh]: FAA AC 43.13-1B §9-28's recommended service
+life of hydraulic pressure-filter elements "in the absence of specific replacement instructions"
+(3000 h; return filters 1500 h, case-drain filters 600 h). A replacement interval, not a time to
+clog: a scheduled replacement at it is meant to come before all but a few elements clog."""
+CLOG_SHARE = 0.05
+"""The share of elements that clog by :data:`INTERVAL_FH` [-] (estimate): a generic interval set
+for a fleet without type data is conservative, but not so much that it never meets a clogged
+element; with the ΔP indicator as the back-up, a few percent is the usual reading of such a
+figure (an element that reaches its indicator is replaced at that pre-flight check). The
+sensitivity over it: :data:`CLOG_SHARES`."""
+CLOG_SHARES = (0.01, 0.05, 0.10)
+"""The shares the calibration and the maintenance study's sensitivity read [-]."""
+NOMINAL_LIFE_FH = 6000.0
+"""The nominal unit's life [fh] (the nominal unit flying the nominal mix reaches its critical
+occlusion then; the Archard coefficient follows, :mod:`pcm_phm.campaigns.calibration`), set so
+that :data:`CLOG_SHARE` of a mission fleet clogs by :data:`INTERVAL_FH`: ``python
+bench/calibrate_interval.py`` (120 units, seed 20261220) at 6400 h gave lives of median 6236 h,
+cv 0.39, 8/120 clogged by 3000 h, and a lognormal fit whose 5 % quantile sits at 3000 h with a
+nominal life of 6067 h; rounded to 6000 h, twice the former 3000 h, so that every time setting
+scaled to the life doubles (docs/missions.md). Until 2026-12-20 the nominal life was set to the
+interval itself, which let about half the elements clog before it."""
 
 
 @dataclass(frozen=True)
@@ -116,13 +132,18 @@ def simulated_debris_rate(
 
 
 def occlusion_from_debris(
-    volume_m3: float | np.ndarray, params: PCMParams, model: DebrisModel
+    volume_m3: float | np.ndarray,
+    params: PCMParams,
+    model: DebrisModel,
+    diameter_m: float | np.ndarray | None = None,
 ) -> np.ndarray:
-    """Equivalent layer-1 occlusion [-] after capturing ``volume_m3`` [m^3] of debris."""
+    """Equivalent layer-1 occlusion [-] after capturing ``volume_m3`` [m^3] of debris of
+    (Sauter mean) diameter ``diameter_m`` [m] (default the model's ``particle_diameter_m``;
+    an array: the deposit's diameter at each volume)."""
     v = np.asarray(volume_m3, dtype=float)
     hp = params.hp_filter
     a_open0 = hp.layer_open_fraction[0] * hp.frontal_area_m2
-    d = model.particle_diameter_m
+    d = model.particle_diameter_m if diameter_m is None else np.asarray(diameter_m, dtype=float)
     sigma = 1.5 * model.shape_factor / (d * a_open0)
     phi_b = 1.0 - np.exp(-sigma * model.blocking_fraction * v)
     eps = model.cake_porosity

@@ -164,7 +164,10 @@ class FlightLog:
     ``ambient_c`` per flight [degC] (NaN without a thermal model); ``activity`` per flight [-]
     (the factor on its wear; its monitoring snapshots' pilot intensity carries it too);
     ``knots_fh`` and ``wear_m3``: cumulative captured debris volume at every phase boundary
-    (from 0 at 0 h), piecewise linear in between."""
+    (from 0 at 0 h), piecewise linear in between. With debris sources (:func:`fly`'s
+    ``capture``), ``generated_m3`` (knots x sources): each source's cumulative debris volume
+    [m^3] (``wear_m3`` = its captured share summed), ``capture`` the HP filter's captured share
+    of each source [-] and ``top_ups_fh``: when the unit was topped up [h]."""
 
     start_fh: np.ndarray
     end_fh: np.ndarray
@@ -174,10 +177,25 @@ class FlightLog:
     activity: np.ndarray
     knots_fh: np.ndarray
     wear_m3: np.ndarray
+    generated_m3: np.ndarray | None = None
+    capture: np.ndarray | None = None
+    top_ups_fh: np.ndarray | None = None
 
     def wear_at(self, t_fh: np.ndarray | float) -> np.ndarray:
         """Cumulative captured debris volume at ``t_fh`` [m^3]."""
         return np.interp(t_fh, self.knots_fh, self.wear_m3)
+
+    def generated_at(self, t_fh: float) -> np.ndarray:
+        """Cumulative debris volume of each source at ``t_fh`` [m^3] (a log with sources)."""
+        g = self.generated_m3
+        if g is None:
+            raise ValueError("a flight log without debris sources")
+        return np.array([np.interp(t_fh, self.knots_fh, g[:, j]) for j in range(g.shape[1])])
+
+    def captured_at(self, t_fh: float) -> np.ndarray:
+        """Cumulative debris of each source the HP filter has captured at ``t_fh`` [m^3]."""
+        assert self.capture is not None
+        return self.generated_at(t_fh) * self.capture
 
     def flight_at(self, t_fh: float) -> int:
         """Index of the flight flown at ``t_fh`` (the last one when ``t_fh`` is past the log)."""
@@ -185,15 +203,31 @@ class FlightLog:
         return min(max(i, 0), len(self.start_fh) - 1)
 
 
+@dataclass(frozen=True)
+class Servicing:
+    """A unit's fluid servicing (:func:`fly`): it loses ``external_leak_m3_per_fh`` [m^3/h];
+    after the flight in which the loss reaches ``level_switch_drop_m3`` [m^3] (the on/off level
+    switch reads low) it is topped up with the lost volume, which brings
+    ``particle_volume_fraction`` [-] of it in particles (the ingress source)."""
+
+    external_leak_m3_per_fh: float
+    level_switch_drop_m3: float
+    particle_volume_fraction: float
+
+
 def fly(
     usage: UnitUsage,
     library: MissionLibrary,
-    rates: dict[tuple[str, str], float],
+    rates: dict[tuple[str, str], Any],
     max_fh: float,
     rng: np.random.Generator,
     activity_rel_std: float = 0.0,
     thermal: ThermalModel | None = None,
-    stop: Callable[[float, float], bool] | None = None,
+    stop: Callable[[float, float, float], bool] | None = None,
+    capture: np.ndarray | None = None,
+    film: Callable[[Phase, float, float], float] | None = None,
+    servicing: Servicing | None = None,
+    diameters_m: np.ndarray | None = None,
 ) -> FlightLog:
     """Flights back to back until ``max_fh`` operating hours: each a mission of the unit's mix
     (:meth:`UnitUsage.draw_mission`), its phases drawn (:func:`draw_flight`); its wear the
@@ -201,33 +235,89 @@ def fly(
     ``max(0, 1 + activity_rel_std N(0, 1))``; with a ``thermal`` model, the unit's base
     climate is drawn first and each flight's ambient temperature after its phases.
 
-    ``stop(t_fh, wear_m3)``, asked after each flight with the hours and the captured debris
-    so far, ends the log early when it returns true: the flights flown are those of the
-    full log (each flight's draws come after the previous flight's), only fewer."""
+    Debris sources: with ``capture`` (the HP filter's captured share per source [-]), a rate is
+    a vector of the wear sources' generated debris [m^3/h], times ``film(phase, ambient_c,
+    mid_s)`` (the flight's oil temperature in the phase, ``mid_s`` its midpoint from the
+    flight's start; 1 without), and with ``servicing`` a last source, the servicing fluid's
+    particles, added at each top-up; ``wear_m3`` is then the captured sum.
+
+    ``stop(t_fh, wear_m3, diameter_m)``, asked after each flight with the hours, the captured
+    debris so far and its Sauter mean diameter (from ``diameters_m``, each source's captured
+    Sauter diameter; NaN without), ends the log early when it returns true: the flights flown
+    are those of the full log (each flight's draws come after the previous flight's), only
+    fewer."""
     starts, ends, names, flights, ambient, activity = [], [], [], [], [], []
     base_c = thermal.draw_base_c(rng) if thermal is not None else math.nan
+    share = np.zeros(0) if capture is None else np.asarray(capture, dtype=float)
+    n_src = len(share)
+    keys = list(rates)
+    index = {key: i for i, key in enumerate(keys)}
+    if n_src:  # a phase adds its weight (activity x film x hours) times its rates' vector
+        table = np.zeros((len(keys) + 1, n_src))  # the last row: a top-up's knot, no wear
+        for i, key in enumerate(keys):
+            r = np.atleast_1d(np.asarray(rates[key], dtype=float))
+            table[i, : len(r)] = r
+        captured = (table @ share).tolist()
+        # the captured debris' specific surface per phase weight (Sauter: volume / surface)
+        surf = (table @ (share / diameters_m)).tolist() if diameters_m is not None else None
+    area = 0.0
     knots, wear = [0.0], [0.0]
+    weights, rows, ingress = [0.0], [len(keys)], [0.0]
     t_h, v = 0.0, 0.0
+    lost, tops = 0.0, []
     while t_h < max_fh:
         name = usage.draw_mission(rng)
         phases = draw_flight(library.mission(name), rng)
         factor = max(0.0, 1.0 + activity_rel_std * float(rng.standard_normal()))
-        ambient.append(thermal.draw_ambient_c(base_c, rng) if thermal is not None else math.nan)
+        amb = thermal.draw_ambient_c(base_c, rng) if thermal is not None else math.nan
+        ambient.append(amb)
         activity.append(factor)
         starts.append(t_h)
         for fp in phases:
-            v += factor * rates[(name, fp.phase.name)] * fp.duration_s / SECONDS_PER_HOUR
+            hours = fp.duration_s / SECONDS_PER_HOUR
+            if not n_src:
+                v += factor * rates[(name, fp.phase.name)] * hours
+            else:
+                f = 1.0 if film is None else film(fp.phase, amb, fp.start_s + 0.5 * fp.duration_s)
+                i = index[(name, fp.phase.name)]
+                w = factor * f * hours
+                v += w * captured[i]
+                if surf is not None:
+                    area += w * surf[i]
+                weights.append(w)
+                rows.append(i)
+                ingress.append(0.0)
             knots.append(t_h + (fp.start_s + fp.duration_s) / SECONDS_PER_HOUR)
             wear.append(v)
         t_h = knots[-1]
+        if servicing is not None and n_src:
+            lost += servicing.external_leak_m3_per_fh * (t_h - starts[-1])
+            if lost >= servicing.level_switch_drop_m3:  # the level switch: top up after landing
+                dv = lost * servicing.particle_volume_fraction
+                v += dv * float(share[-1])
+                if surf is not None and diameters_m is not None:
+                    area += dv * float(share[-1] / diameters_m[-1])
+                lost = 0.0
+                tops.append(t_h)
+                knots.append(t_h)
+                wear.append(v)
+                weights.append(0.0)
+                rows.append(len(keys))
+                ingress.append(dv)
         ends.append(t_h)
         names.append(name)
         flights.append(phases)
-        if stop is not None and stop(t_h, v):
+        if stop is not None and stop(t_h, v, v / area if area > 0 else math.nan):
             break
+    gen = None
+    if n_src:
+        gen = np.cumsum(np.asarray(weights)[:, None] * table[np.asarray(rows)], axis=0)
+        if servicing is not None:
+            gen[:, -1] += np.cumsum(ingress)
     return FlightLog(
         np.array(starts), np.array(ends), tuple(names), tuple(flights), np.array(ambient),
         np.array(activity), np.array(knots), np.array(wear),
+        gen, share if n_src else None, np.array(tops) if n_src else None,
     )  # fmt: skip
 
 

@@ -46,23 +46,23 @@ DEFAULT_CONFIG: dict[str, Any] = {
     # the simulated motion of every phase it flies, climate and warm-up; a monitoring snapshot
     # of the pre-flight ground run every step_fh and of an airborne instant every
     # in_flight_step_fh (a fifth of the steps, which keeps the study in its time budget; chosen
-    # for cost, before any result). The time settings scale with the 3000 fh design life
+    # for cost, before any result). The time settings scale with the 6000 fh design life
     # (pcm_phm.scenarios.debris.NOMINAL_LIFE_FH): ~120 ground runs a life.
     "testing": {
         "histories": 50,
         "healthy_histories": 25,
-        "step_fh": 25.0,
+        "step_fh": 50.0,
         "duration_s": 1.0,
         "windows": 2,
         "usage": "missions",
         "monitoring_points": ["ground_run", "in_flight"],
-        "in_flight_step_fh": 125.0,
+        "in_flight_step_fh": 250.0,
     },
     # The evaluation fleet: the [testing] design (step_fh, duration_s, windows) with its own
     # histories and seed. seed None = study seed + EVALUATION_SEED_OFFSET. 60 healthy histories:
     # >= 59, so that 0 false alarms bound the rate by <= 5 % (one-sided 95 % Clopper-Pearson,
     # evaluation.intervals.units_for_upper_bound(0.05)). healthy_max_fh None: healthy histories
-    # as long as the development ones (3900 fh); a number shortens them (cheaper, the false-alarm
+    # as long as the development ones (7800 fh); a number shortens them (cheaper, the false-alarm
     # rate is then per healthy_max_fh of service).
     "evaluation": {"seed": None, "histories": 50, "healthy_histories": 60, "healthy_max_fh": None},
     "detection": {"detector": "ninety_ninety"},  # chosen on the development DB (detection.run)
@@ -111,7 +111,7 @@ QUICK_OVERRIDES: dict[str, Any] = {
     "testing": {
         "histories": 4,
         "healthy_histories": 3,
-        "step_fh": 125.0,
+        "step_fh": 250.0,
         "duration_s": 0.4,
         "windows": 2,
     },
@@ -141,14 +141,14 @@ _ALLOWED = {k: set(v) for k, v in DEFAULT_CONFIG.items()}
 # testing-database options a study may set beyond its defaults (pcm_phm.campaigns.plans):
 # the debris source of a conditions fleet, a mission fleet's climate, particle-size spread and
 # longest history
-_ALLOWED["testing"] |= {"debris_source", "climate", "particle_size_rel_std", "max_fh"}
+_ALLOWED["testing"] |= {"debris_source", "climate", "max_fh"}
 _ALLOWED["feature_selection"] |= {"condition_shares"}  # default: the monitor's (_monitor_shares)
 # the chain's settings a study may set beyond its defaults: every PipelineConfig field with a
 # study key (pcm_phm.pipeline.config; [prognosis] model), and the plug-ins to import first
 for _section, _key in study_keys().values():
     _ALLOWED.setdefault(_section, set()).add(_key)
 _ALLOWED["study"] |= {"plugins"}
-MISSION_ONLY = ("monitoring_points", "in_flight_step_fh", "climate", "particle_size_rel_std")
+MISSION_ONLY = ("monitoring_points", "in_flight_step_fh", "climate")
 """[testing] options of a mission fleet: dropped when a study's config sets usage = "conditions"
 (the fleet of every study before the missions, one flight condition per hour)."""
 
