@@ -129,7 +129,7 @@ def test_healthy_max_fh_shortens_healthy_histories_only() -> None:
     assert short.config["healthy_max_fh"] == 750.0 and short.config != base.config
     healthy = short.run_task(short.tasks[1])
     assert healthy["time_fh"].max() == 750.0  # first snapshot at or after 750 fh (375 fh steps)
-    assert base.run_task(base.tasks[1])["time_fh"].max() == 4125.0  # 1.3 x 3000 fh, rounded up
+    assert base.run_task(base.tasks[1])["time_fh"].max() == 7875.0  # 1.3 x 6000 fh, rounded up
     pd.testing.assert_frame_equal(short.run_task(short.tasks[0]), base.run_task(base.tasks[0]))
     bad = {"testing": {**TE_SMALL["testing"], "healthy_max_fh": 250.0}}  # < step_fh
     with pytest.raises(InputError, match="healthy_max_fh"):

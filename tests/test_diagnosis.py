@@ -22,8 +22,8 @@ from pcm_phm.pcm.diagnosis import (
     signatures,
 )
 
-# 750 fh histories (the default) of 0.3 s snapshots: the 250 fh reference, then the fault
-CFG = {"fault": {"healthy_max_fh": 750.0, "onset_fh": 250.0, "duration_s": 0.3}}
+# 1500 fh histories (the default) of 0.3 s snapshots: the 500 fh reference, then the fault
+CFG = {"fault": {"healthy_max_fh": 1500.0, "onset_fh": 500.0, "duration_s": 0.3}}
 FAULTS = [
     "actuator_leak:mra2:2e-12",
     "compensator_drift:1e+06",  # as the plan writes it
@@ -68,7 +68,7 @@ def test_residuals_are_zero_mean_on_new_filters_and_read_the_leak_flow(
             assert abs(float(g[col].mean())) < 1e-8 * spread
     recs = fleets["test"]
     leak, ref = (recs[recs["fault"] == f] for f in ("actuator_leak:mra2:2e-12", "none"))
-    after = leak["time_fh"].to_numpy() >= 250.0
+    after = leak["time_fh"].to_numpy() >= 500.0
     extra_true = leak["true_q_hp_filter_m3s"].to_numpy() - ref["true_q_hp_filter_m3s"].to_numpy()
     extra_res = (model.residuals(leak)["r_flow"].to_numpy()
                  - model.residuals(ref)["r_flow"].to_numpy())  # fmt: skip
@@ -110,7 +110,7 @@ def test_isolation_on_a_held_out_fleet_and_no_false_abnormal(
     none = d[d["truth"] == "healthy"]
     assert not np.isfinite(none["detection_time_fh"]).any()
     faulty = d[d["truth"] != "healthy"]
-    assert (faulty["detection_time_fh"] >= 250.0).all()
+    assert (faulty["detection_time_fh"] >= 500.0).all()
     assert (faulty["component"] == faulty["truth"]).sum() >= 7
     f = dg.diagnose(fleets["test_filter"])
     assert (f["component"] == "filter").sum() >= 2
@@ -129,18 +129,18 @@ def test_the_trend_signature_tells_a_step_from_a_ramp(
     t = recs["time_fh"].to_numpy(float)
     base = signatures(recs, model)
     step, ramp = recs.copy(), recs.copy()
-    step.loc[t >= 250.0, "dp_hp_filter_pa"] *= 1.3
-    k_per_fh = 2.0e-3
-    ramp["dp_hp_filter_pa"] *= np.exp(k_per_fh * np.maximum(t - 250.0, 0.0))
+    step.loc[t >= 500.0, "dp_hp_filter_pa"] *= 1.3
+    k_per_fh = 1.0e-3
+    ramp["dp_hp_filter_pa"] *= np.exp(k_per_fh * np.maximum(t - 500.0, 0.0))
     s, r = signatures(step, model), signatures(ramp, model)
-    past = base["time_fh"].to_numpy() >= 250.0 + 125.0 + 25.0  # the window starts after the step
+    past = base["time_fh"].to_numpy() >= 500.0 + 250.0 + 50.0  # the window starts after the step
     np.testing.assert_allclose(
         s.loc[past, "d_filter_trend"], base.loc[past, "d_filter_trend"], atol=1e-12
     )
     np.testing.assert_allclose(
-        r.loc[past, "d_filter_trend"] - base.loc[past, "d_filter_trend"], k_per_fh * 125.0
+        r.loc[past, "d_filter_trend"] - base.loc[past, "d_filter_trend"], k_per_fh * 250.0
     )
-    later = base["time_fh"].to_numpy() >= 250.0 + 2 * 125.0 + 25.0
+    later = base["time_fh"].to_numpy() >= 500.0 + 2 * 250.0 + 50.0
     np.testing.assert_allclose(
         s.loc[later, "d_filter_jump"], base.loc[later, "d_filter_jump"], atol=1e-12
     )
@@ -255,8 +255,8 @@ def test_fault_study_tables_from_a_diagnosis(
 
     dg = Diagnoser.fit(fs, [(fleets["train"], False), (fleets["train_filter"], True)])
     diag = pd.concat(
-        [diagnosis_frame(dg, fleets["test"], False, 250.0),
-         diagnosis_frame(dg, fleets["test_filter"], True, 250.0)], ignore_index=True,
+        [diagnosis_frame(dg, fleets["test"], False, 500.0),
+         diagnosis_frame(dg, fleets["test_filter"], True, 500.0)], ignore_index=True,
     )  # fmt: skip
     assert set(diag["fault"]) == {*FAULTS, "none", "clogging"}
     sig = signature_table(diag)
@@ -275,7 +275,7 @@ def test_fault_study_tables_from_a_diagnosis(
         "false_alarm_rate": 0.0, "false_alarm_rate_lo": 0.0, "false_alarm_rate_hi": 0.84,
         "false_alarm_rate_upper95": 0.78, "n_alarms_before_onset": 0,
     }])  # fmt: skip
-    out = table_to_json(table, {"onset_fh": 250.0}, None, sig, iso)
+    out = table_to_json(table, {"onset_fh": 500.0}, None, sig, iso)
     assert set(out["signature_detection"]) == set(sig["fault"]) and out["isolation"] is iso
     # training: every default kind at other severities, plus a place the defaults lack (MRA2)
     train = training_faults(FAULTS)

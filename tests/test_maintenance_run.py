@@ -27,6 +27,7 @@ from pcm_phm.maintenance.fleet import (
 )
 from pcm_phm.maintenance.policies import weibull_optimal_interval
 from pcm_phm.maintenance.run import (
+    CONSERVATIVE_FACTORS,
     MANUAL_INTERVAL_FH,
     METRICS,
     MaintenanceResult,
@@ -38,6 +39,7 @@ from pcm_phm.maintenance.run import (
     study_paths,
 )
 from pcm_phm.pcm.results import EOL_HORIZONS_FH, eol_probability_column
+from pcm_phm.scenarios.debris import INTERVAL_FH
 
 COSTS = load_costs()
 # 600 fh/year over 300 days: a check every 2 fh, an inspection every 100 fh; 1200 fh each
@@ -213,7 +215,9 @@ def test_tables_selection_and_flags(result: MaintenanceResult) -> None:
     ev, dev = result.evaluation, result.development
     assert list(ev["name"]) == list(dev["name"])
     sched = ev[ev["name"] == "scheduled"]
-    assert sorted(sched["parameter"]) == sorted({*INTERVALS, MANUAL_INTERVAL_FH})
+    conservative = {MANUAL_INTERVAL_FH / f for f in CONSERVATIVE_FACTORS}  # always in the sweep
+    assert sorted(sched["parameter"]) == sorted({*INTERVALS, MANUAL_INTERVAL_FH, *conservative})
+    assert MANUAL_INTERVAL_FH == INTERVAL_FH == 3000.0  # AC 43.13-1B's, the calibration's age
     assert list(ev.loc[ev["name"] == "condition_based", "parameter"]) == list(P_VALUES)
     assert set(ev["name"]) == {"scheduled", "weibull_optimal", "indicator", "condition_based",
                                "oracle", "oracle_inspection"}  # fmt: skip
@@ -235,7 +239,7 @@ def test_tables_selection_and_flags(result: MaintenanceResult) -> None:
     assert float(w_row["parameter"].iloc[0]) == result.weibull.interval_fh
     for table in (ev, dev):
         # an interval longer than every life never removes an element before its end of life:
-        # the manual 1200 fh interval flies exactly as the indicator alone
+        # the manual 3000 fh interval flies exactly as the indicator alone
         manual = table[table["manual"]].iloc[0]
         indicator = table[table["name"] == "indicator"].iloc[0]
         assert max(DEV_LIVES + EVAL_LIVES) < MANUAL_INTERVAL_FH
@@ -276,6 +280,7 @@ def test_savings_are_differences_of_the_evaluation_rows(result: MaintenanceResul
         "best scheduled": result.selection["scheduled_interval_fh"],
         "weibull_optimal": result.weibull.interval_fh,
         "manual interval": MANUAL_INTERVAL_FH,
+        **{f"manual interval / {f:g}": MANUAL_INTERVAL_FH / f for f in CONSERVATIVE_FACTORS},
     }
     assert [s["against"] for s in result.savings] == list(against)
     for s in result.savings:

@@ -234,6 +234,7 @@ def test_covariates_adjust_testing_records() -> None:
                 df, "F", model, det, hazard_degradation=(0.95, 1.05), n_particles=1000,
                 seed=seed, model=OcclusionModel(model, growth_shape="linear", growth_gsd=2.0),
                 tune_noise=False,  # this test is about the covariate adjustment alone
+                prediction_dt_fh=10.0,  # half the database's 20 fh step, as the default's rule
             )  # fmt: skip
             ra[name].append(r.metrics["ra_mean"])
     assert np.mean(ra["covariates"]) > 0.7

@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MODULE = "pcm_phm_toys"
 HAZARD = (0.95, 1.05)
 PERSISTENCE = int(COMMON_DEFAULTS["persistence"])
-STEP_FH = 12.5  # the prediction step of pcm_phm.pcm.prognose_database (its default)
+STEP_FH = 25.0  # the prediction step of pcm_phm.pcm.prognose_database (its default)
 
 
 def _unregister() -> None:

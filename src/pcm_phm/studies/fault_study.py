@@ -73,9 +73,9 @@ DEFAULT_GROWING_FAULTS = (
 the features towards clogging: a widening servovalve leak, pump wear, and a filter ΔP sensor's
 zero drifting over its service (the sensor fault that most resembles clogging). Each at the
 largest severity of its kind's list, reached :data:`GROWTH_RAMP_FH` after the onset."""
-GROWTH_RAMP_FH = 500.0
+GROWTH_RAMP_FH = 1000.0
 """Flight hours from a growing fault's onset to its full severity: the fault database's history
-after the onset (``healthy_max_fh`` − ``onset_fh``, 750 − 250 fh), so that it grows all along."""
+after the onset (``healthy_max_fh`` − ``onset_fh``, 1500 − 500 fh), so that it grows all along."""
 DEFAULT_SENSOR_FRACTIONS = (0.05, 0.2)
 """Sensor-fault severities as fractions of the range (±0.1 span for a bias: 5 and 20 kPa on a 10 bar
 ΔP sensor, against a clean filter's ≈ 10–50 kPa)."""
@@ -136,7 +136,10 @@ def false_alarm_table(
 ) -> pd.DataFrame:
     """One row per feature and fault: ``n_histories``, ``n_alarms`` (alarms at or after the
     onset), ``false_alarm_rate`` with ``_lo``/``_hi`` (Clopper–Pearson 95 %) and ``_upper95``,
-    ``n_alarms_before_onset`` (the fault-free part of the history). With a ``validator``
+    ``n_alarms_before_onset`` (the fault-free part of the history), and where the records carry
+    the LP filter's pop-up indicator (``lp_filter_indicator``), ``n_lp_indicator`` and
+    ``n_lp_indicator_before_onset``: the histories in which it showed at or after the onset, and
+    before it (what the indicator makes observable: an LP filter clog). With a ``validator``
     (sensor validation before use, :meth:`Diagnoser.untrusted`), also
     ``false_alarm_rate_validated`` with ``_lo``/``_hi`` and ``n_alarms_validated``: the alarms
     left when the records the feature must not use are kept out."""
@@ -149,6 +152,13 @@ def false_alarm_table(
         per = pipe.detect(records).per_history.set_index("history_id")
         return np.asarray(per["detection_time_fh"].reindex(faults.index).to_numpy(float))
 
+    lp_after = lp_before = None
+    if "lp_filter_indicator" in fault_features.columns:
+        on = fault_features["lp_filter_indicator"].to_numpy(float) > 0.5
+        late = fault_features["time_fh"].to_numpy(float) >= onset_fh
+        hid = fault_features["history_id"]
+        lp_after = pd.Series(on & late).groupby(hid.to_numpy()).any().reindex(faults.index)
+        lp_before = pd.Series(on & ~late).groupby(hid.to_numpy()).any().reindex(faults.index)
     rows = []
     for feat in features:
         t = alarm_times(Pipeline(fs_features, feat, config=config), fault_features)
@@ -170,6 +180,9 @@ def false_alarm_table(
                 "false_alarm_rate_upper95": clopper_pearson_upper(after, n),
                 "n_alarms_before_onset": before,
             }  # fmt: skip
+            if lp_after is not None and lp_before is not None:
+                row["n_lp_indicator"] = int(lp_after.to_numpy(bool)[sel].sum())
+                row["n_lp_indicator_before_onset"] = int(lp_before.to_numpy(bool)[sel].sum())
             if t_val is not None:
                 # an alarm the plain chain raised before the onset is not the fault's, even
                 # when the check holds its announcement past the onset
