@@ -154,3 +154,76 @@ def test_a_bad_table_entry_names_its_field(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"sizes\.pump_gsd"):
         load_debris_sources(bad)
     assert load_debris_sources(None) == SRC
+
+
+def test_the_lp_indicator_latches_and_holds_below_its_lockout() -> None:
+    from pcm_phm.simulation import lp_indicator
+
+    dp = np.array([1.0, 5.0, 2.0, 1.0])
+    np.testing.assert_array_equal(lp_indicator(dp, 40.0, 4.0, 35.0), [False, True, True, True])
+    assert not lp_indicator(dp, 20.0, 4.0, 35.0).any()  # cold: the thermal lockout holds it
+
+
+def test_an_lp_filter_clog_pops_its_indicator_in_a_high_flow_phase_only_when_warm() -> None:
+    """The LP filter's ΔP scales with the return flow: a clog at its range's end (the bypass
+    margin at rated flow) trips the 70 psid indicator in a manoeuvre's flow when the oil is
+    above the lockout, not when it is below it, and never without the fault."""
+    from pcm_phm.physics.faults import FAULT_KINDS, severity_range
+    from pcm_phm.physics.params import default_params
+    from pcm_phm.simulation import simulate
+
+    _, hi = severity_range(FAULT_KINDS["lp_filter_clog"], None, default_params())
+    fault = [f"lp_filter_clog:{hi!r}"]
+    warm = simulate(0.0, "manoeuvre", 0.5, 1, faults=fault, temperature_c=45.0)
+    cold = simulate(0.0, "manoeuvre", 0.5, 1, faults=fault, temperature_c=20.0)
+    clean = simulate(0.0, "manoeuvre", 0.5, 1, temperature_c=45.0)
+    assert warm.sensors["lp_filter_indicator"].any()
+    assert not cold.sensors["lp_filter_indicator"].any()
+    assert not clean.sensors["lp_filter_indicator"].any()
+    # the reservoir holds its nominal fill in a snapshot: the level switch reads normal
+    assert not clean.sensors["oil_level_switch"].any()
+
+
+def test_servicing_tops_up_at_the_level_switch_and_every_source_sums_to_the_capture() -> None:
+    from pcm_phm.scenarios.missions import UnitUsage, default_missions
+    from pcm_phm.scenarios.usage import Servicing, fly
+
+    lib = default_missions()
+    usage = UnitUsage(dict(lib.fleet.mission_mix), 1.0, 1.0)
+    keys = [(m, p) for m in lib.missions for p in lib.mission(m).phases]
+    rates = {k: np.array([2e-12, 1e-12]) for k in keys}
+    capture = np.array([0.7, 0.06, 0.99])
+    serv = Servicing(2e-6, 2.5e-4, 2e-7)
+    log = fly(usage, lib, rates, 2000.0, np.random.default_rng(4), capture=capture, servicing=serv)
+    assert log.generated_m3 is not None and log.top_ups_fh is not None
+    # a top-up every 0.25 L / 2 mL/fh = 125 fh (at the end of the flight that crosses it)
+    gaps = np.diff(np.concatenate([[0.0], log.top_ups_fh]))
+    assert (gaps >= 125.0 - 1e-9).all() and (gaps < 125.0 + 10.0).all()
+    lost = 2e-6 * log.top_ups_fh[-1]
+    assert log.generated_at(float(log.top_ups_fh[-1]) + 1e-9)[2] == pytest.approx(lost * 2e-7)
+    # the HP filter's total is each source's captured share summed, knot by knot
+    np.testing.assert_allclose(log.generated_m3 @ capture, log.wear_m3, rtol=1e-12)
+    t = float(log.end_fh[-1])  # no activity spread, no film factor: the rate times the hours
+    assert log.generated_at(t)[0] == pytest.approx(2e-12 * t, rel=1e-9)
+    assert log.generated_at(t)[1] == pytest.approx(1e-12 * t, rel=1e-9)
+
+
+def test_the_film_table_follows_the_law() -> None:
+    """The flight log's film factor (a table of the law at 1 K steps) against the law itself, at
+    the thermal model's oil temperatures of random flights and phases."""
+    from pcm_phm.campaigns.trajectories import _film
+    from pcm_phm.scenarios.conditions import default_conditions
+    from pcm_phm.scenarios.missions import default_missions
+    from pcm_phm.scenarios.usage import ThermalModel
+
+    fluid, conds, thermal = get_fluid("MIL-PRF-5606"), default_conditions(), ThermalModel()
+    film = _film(conds, thermal, fluid, SRC)
+    mu_ref = float(fluid.dynamic_viscosity_pa_s(SRC.film_reference_c))
+    rng = np.random.default_rng(0)
+    phases = [p for m in default_missions().missions.values() for p in m.phases.values()]
+    for _ in range(300):
+        ph = phases[int(rng.integers(len(phases)))]
+        amb, mid = float(rng.uniform(-40, 49)), float(rng.uniform(0, 5000))
+        oil = thermal.oil_c(amb, conds[ph.condition].oil_temperature_mean_c, mid)
+        exact = float(film_factor(fluid.dynamic_viscosity_pa_s(oil), mu_ref, SRC.film_exponent))
+        assert film(ph, amb, mid) == pytest.approx(exact, rel=1e-4)

@@ -60,7 +60,7 @@ def test_bad_fault_plans_are_clear_errors() -> None:
         fault_plan(["air:0.01"], 1, config={"fault": {"healthy_max_fh": 40.0, "onset_fh": 50.0}})
     # 8 kinds x 2 severities, 8 sensor faults x 2, 3 growing faults
     assert len(default_faults()) == 35 and all(f.count(":") >= 1 for f in default_faults())
-    assert sum("@500fh" in f for f in default_faults()) == 3
+    assert sum("@1000fh" in f for f in default_faults()) == 3
     many = fault_plan(default_faults(), 1, config=SMALL)  # the same kind at several severities
     assert len(many.tasks) == 36 and many.config["faults"] == [
         str(f) for f in many.config["faults"]
@@ -91,6 +91,12 @@ def test_fault_study_cli_on_the_quick_study(quick_study: Path, tmp_path: Path) -
             res["faults"][f][feat]["n_alarms"] for f in res["faults"] if f != "none"
         )
         assert "n_alarms_validated" not in pooled and "isolation" not in res  # no diagnosis
+    # the LP filter's pop-up indicator, per fault: the histories it showed in after the onset
+    lp = res["lp_filter_indicator"]
+    assert set(lp) == set(res["faults"])
+    for v in lp.values():
+        assert v["n_histories"] == 2 and 0 <= v["n_on"] <= 2 and 0 <= v["n_on_before_onset"] <= 2
+    assert lp["none"]["n_on"] == 0  # a healthy LP filter never reaches its 70 psid
     assert (out / "false_alarms.png").stat().st_size > 1000
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert (

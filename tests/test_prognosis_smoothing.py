@@ -153,8 +153,10 @@ def test_spread_scales_each_percentile_about_the_median_and_keeps_the_censored()
 
 def test_a_bad_spread_setting_names_its_field() -> None:
     from pcm_phm.pipeline import PipelineConfig
+    from pcm_phm.pipeline.config import RUL_SPREAD
 
-    assert PipelineConfig().rul_spread == pytest.approx(0.8)
+    assert PipelineConfig().rul_spread == RUL_SPREAD == 1.0  # chosen on the development fleet
+    assert PipelineConfig(rul_spread=0.8).rul_spread == 0.8
     for bad in (0.0, -0.5, float("nan")):
         with pytest.raises(InputError, match="rul_spread"):
             PipelineConfig(rul_spread=bad)

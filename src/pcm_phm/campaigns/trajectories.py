@@ -94,7 +94,7 @@ def mission_trajectory(
     from pcm_phm.scenarios.missions import default_missions, draw_usage
     from pcm_phm.scenarios.usage import ThermalModel, fly
 
-    params, conditions, _, debris = _context()
+    params, conditions, unc, debris = _context()
     src = default_debris_sources()
     lib = default_missions()
     usage = draw_usage(rng, lib)
@@ -111,7 +111,7 @@ def mission_trajectory(
         src.fluid_particle_volume_fraction,
     )  # fmt: skip
     log = fly(
-        usage, lib, rates, float(plan.config["max_fh"]), rng, _context()[2].speed_rel_std,
+        usage, lib, rates, float(plan.config["max_fh"]), rng, unc.speed_rel_std,
         thermal, stop, capture, film, servicing, d32,
     )  # fmt: skip
     assert log.generated_m3 is not None

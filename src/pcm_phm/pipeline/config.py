@@ -43,14 +43,16 @@ bench/rul_pooling.py --dir study-output --betas 0.5 --multiples 5 10 20``): ra_l
 K = off / 5 / 10 / 20 (F_co) and 0.906 (F_AS), coverage and α-λ unchanged to 0.001; F_co steps
 above 10 x Δt that the estimate does not explain 5 / 0 / 0 / 7 (F_AS 0 throughout); 10 is the
 largest K with none, the smallest multiple the smoothness figures count."""
-RUL_SPREAD = 0.8
+RUL_SPREAD = 1.0
 """Default factor on the reported RUL distribution's spread about its median [-]
 (:meth:`~pcm_phm.prognosis.rul.RULDistribution.spread`: the calibration of the intervals'
 width; the median, so every RA, does not move). Chosen on the development fleet only (``python
-bench/rul_spread.py --dir study-output``, the study's development predictions with the factor 1):
-90 % coverage 0.969 / 0.951 / 0.908 / 0.852 (F_co) and 0.977 / 0.960 / 0.931 / 0.892 (F_AS) at
-1 / 0.9 / 0.8 / 0.7; 0.8 is the factor of the grid whose mean coverage over the two features is
-nearest 0.90 (0.920; 0.7: 0.872)."""
+bench/rul_spread.py --dir study-output --factors 1.2 1.1 1.0 0.9 0.8``, the study's development
+predictions): with the debris sources and the 6000 fh calibration (2026-12-20) 90 % coverage
+0.940 / 0.923 / 0.907 / 0.883 / 0.843 (F_co) and 0.962 / 0.941 / 0.921 / 0.866 / 0.807 (F_AS) at
+1.2 / 1.1 / 1 / 0.9 / 0.8: 1 is nearest 0.90 (0.914), so the filter's own width stands. On the
+former world (one debris source, 3000 fh) the same grid had chosen 0.8 (coverage 0.969 / 0.908
+F_co, 0.977 / 0.931 F_AS at 1 / 0.8)."""
 THRESHOLDS = ("critical", "zone")
 DEFAULT_MODEL = "occlusion"  # pcm_phm.pcm.models.DEFAULT_MODEL (not imported: numba)
 

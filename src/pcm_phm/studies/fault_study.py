@@ -356,8 +356,10 @@ def table_to_json(
     with sensor validation), with ``ra`` (:func:`ra_change_table`) the RUL accuracy and its
     change under each fault, with ``signature`` (:func:`signature_table`) the detection of each
     fault by its own signature and with ``isolation`` (:func:`isolation_summary`) the
-    confusion matrix."""
+    confusion matrix. Where the records carry the LP filter's indicator, ``lp_filter_indicator``
+    per fault: the histories in which it showed after the onset and before."""
     per: dict[str, Any] = {}
+    lp: dict[str, Any] = {}
     for r in table.to_dict(orient="records"):
         per.setdefault(r["fault"], {})[r["feature"]] = {
             "false_alarm_rate": r["false_alarm_rate"],
@@ -376,7 +378,14 @@ def table_to_json(
                                                r["false_alarm_rate_validated_hi"]],
                 n_alarms_validated=r["n_alarms_validated"],
             )  # fmt: skip
+        if "n_lp_indicator" in r and r["n_lp_indicator"] == r["n_lp_indicator"]:
+            lp[r["fault"]] = {  # the same for every feature
+                "n_histories": r["n_histories"], "n_on": int(r["n_lp_indicator"]),
+                "n_on_before_onset": int(r["n_lp_indicator_before_onset"]),
+            }  # fmt: skip
     out: dict[str, Any] = {**meta, "faults": per, "pooled": pooled_false_alarms(table)}
+    if lp:
+        out["lp_filter_indicator"] = lp
     if signature is not None:
         out["signature_detection"] = {
             r["fault"]: {
