@@ -226,4 +226,48 @@ def test_the_film_table_follows_the_law() -> None:
         amb, mid = float(rng.uniform(-40, 49)), float(rng.uniform(0, 5000))
         oil = thermal.oil_c(amb, conds[ph.condition].oil_temperature_mean_c, mid)
         exact = float(film_factor(fluid.dynamic_viscosity_pa_s(oil), mu_ref, SRC.film_exponent))
-        assert film(ph, amb, mid) == pytest.approx(exact, rel=1e-4)
+        assert film(ph, amb, mid) == pytest.approx(exact, rel=1.2e-4)  # FILM_GRID_C's claim
+
+
+def test_wide_size_distributions_stay_finite_and_bad_vibration_levels_are_named(
+    tmp_path: Path,
+) -> None:
+    """Where both filters pass nearly everything (the finest nodes of a wide distribution), the
+    loop's ratio is taken in beta - 1: no NaN; a typo in a condition of the vibration table is
+    refused with the entry named."""
+    import dataclasses
+    from importlib import resources
+
+    wide = dataclasses.replace(SRC, pump_gsd=4.0, actuators_gsd=4.0, ingress_gsd=4.0)
+    share, d32 = source_transport(wide)
+    assert np.isfinite(share).all() and np.isfinite(d32).all() and (share > 0).all()
+    d = np.array([1e-9, 1e-8])
+    before, after = hp_capture_probability(d, SRC)
+    a = (SRC.hp_rated_beta - 1) * (d / SRC.hp_rated_diameter_m) ** SRC.beta_slope
+    b = (SRC.lp_rated_beta - 1) * (d / SRC.lp_rated_diameter_m) ** SRC.beta_slope
+    np.testing.assert_allclose(before, a * (1 + b) / (a + b + a * b), rtol=1e-6)
+    text = resources.files("pcm_phm.scenarios").joinpath("debris_sources.toml").read_text()
+    bad = tmp_path / "d.toml"
+    bad.write_text(text.replace("cruise = 0.15", "cruse = 0.15"))
+    with pytest.raises(InputError, match=r"nrev_g\.cruse"):
+        load_debris_sources(bad)
+    bad.write_text(
+        text.replace("film_reference_c = { value = 40.0", "film_reference_c = { value = -10.0")
+    )
+    assert load_debris_sources(bad).film_reference_c == -10.0
+
+
+def test_fly_refuses_source_arguments_without_their_shares() -> None:
+    from pcm_phm.scenarios.missions import UnitUsage, default_missions
+    from pcm_phm.scenarios.usage import Servicing, fly
+
+    lib = default_missions()
+    usage = UnitUsage(dict(lib.fleet.mission_mix), 1.0, 1.0)
+    keys = [(m, p) for m in lib.missions for p in lib.mission(m).phases]
+    rates = {k: np.array([2e-12, 1e-12]) for k in keys}
+    serv = Servicing(2e-6, 2.5e-4, 2e-7)
+    rng = np.random.default_rng(1)
+    with pytest.raises(InputError, match="capture"):
+        fly(usage, lib, rates, 10.0, rng, servicing=serv)
+    with pytest.raises(InputError, match="capture.*3 shares"):
+        fly(usage, lib, rates, 10.0, rng, capture=np.array([0.7, 0.1]), servicing=serv)

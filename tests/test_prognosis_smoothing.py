@@ -155,8 +155,8 @@ def test_a_bad_spread_setting_names_its_field() -> None:
     from pcm_phm.pipeline import PipelineConfig
     from pcm_phm.pipeline.config import RUL_SPREAD
 
-    assert PipelineConfig().rul_spread == RUL_SPREAD == 1.0  # chosen on the development fleet
-    assert PipelineConfig(rul_spread=0.8).rul_spread == 0.8
+    assert PipelineConfig().rul_spread == RUL_SPREAD == 0.8  # chosen on the development fleet
+    assert PipelineConfig(rul_spread=1.0).rul_spread == 1.0
     for bad in (0.0, -0.5, float("nan")):
         with pytest.raises(InputError, match="rul_spread"):
             PipelineConfig(rul_spread=bad)

@@ -21,16 +21,30 @@ NOMINAL_RATE_SEED = 20261216  # seed of the nominal unit's simulated rate table 
 NOMINAL_SNAPSHOTS = 8  # its snapshots per condition (the table's scatter then about 1-2 %)
 
 
-@functools.lru_cache(maxsize=4)
 def _mission_wear_coefficient(phi_crit: float) -> float:
-    """Archard coefficient [-] with which the nominal unit (nominal parameters and debris
+    """The mission fleet's Archard coefficient [-] (:func:`_mission_calibration`)."""
+    return _mission_calibration(phi_crit)[0]
+
+
+def nominal_deposit_diameter(phi_crit: float) -> float:
+    """The Sauter mean diameter [m] of the deposit with which the nominal unit of a mission
+    fleet reaches ``phi_crit`` (:func:`_mission_calibration`): the diameter of the clogging law
+    the prognosis's physics prior uses (:func:`pcm_phm.pcm.models.physics_clogging_law`)."""
+    return _mission_calibration(phi_crit)[1]
+
+
+@functools.lru_cache(maxsize=4)
+def _mission_calibration(phi_crit: float) -> tuple[float, float]:
+    """(Archard coefficient [-], deposit diameter [m]) with which the nominal unit (nominal parameters and debris
     parameters, pilot and environment intensities 1, every phase at its condition's mean oil
     temperature) flying the fleet's nominal mission mix reaches ``phi_crit`` at the debris
     model's ``target_eol_fh``: its phases' simulated wear per source at k = 1
     (:data:`NOMINAL_PHASE_SNAPSHOTS` snapshots each, seed :data:`NOMINAL_RATE_SEED`), what the HP
     filter captures of it and of the servicing fluid's particles
     (:mod:`pcm_phm.scenarios.debris_sources`). The deposit's diameter depends on the sources'
-    shares, so on k: three fixed-point steps (converged to 1e-6)."""
+    shares, so on k: three fixed-point steps from the single-size start (each shrinks the error
+    about six-fold; the coefficient is then within 0.3 % of the fixed point, a small part of the
+    estimate the nominal life is; more steps would move every database's lives by as much)."""
     from pcm_phm.campaigns.debris_rates import phase_source_rates
     from pcm_phm.scenarios.debris_sources import (
         default_debris_sources,
@@ -66,7 +80,7 @@ def _mission_wear_coefficient(phi_crit: float) -> float:
         d = float(effective_diameter(captured, d32, float(d32.max())))
         v_crit = debris_for_occlusion(phi_crit, params, replace(debris, particle_diameter_m=d))
         k = (v_crit / target - captured[2]) / float(capture[:2] @ wear_per_fh)
-    return float(k)
+    return float(k), d
 
 
 CRITICAL_SPREAD_UNITS = 400

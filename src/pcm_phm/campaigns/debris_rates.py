@@ -1,9 +1,10 @@
 """Debris rates of simulated snapshots: what the database plans calibrate the wear on.
 
-Archard's law on a snapshot's own simulated motion
-(:func:`pcm_phm.scenarios.debris.simulated_debris_rate`) per operating condition
-(:func:`simulated_rate_table`, the hour-by-hour plans) or per mission phase of one unit
-(:func:`phase_rate_table`, ``[testing] usage = "missions"``; :mod:`pcm_phm.scenarios.usage`).
+Archard's law on a snapshot's own simulated motion per operating condition
+(:func:`simulated_rate_table`, the hour-by-hour plans with the seed model's one source,
+:func:`pcm_phm.scenarios.debris.simulated_debris_rate`) or per source and mission phase of one
+unit (:func:`phase_source_rates`, ``[testing] usage = "missions"``: the pump and the actuators,
+:mod:`pcm_phm.scenarios.debris_sources`; :mod:`pcm_phm.scenarios.usage`).
 They run the simulator, so they sit above :mod:`pcm_phm.simulation`, which reads the scenarios.
 """
 
@@ -60,49 +61,6 @@ def simulated_rate_table(
     return out
 
 
-def phase_rate_table(
-    unit: PCMParams,
-    conditions: dict[str, Condition],
-    debris: DebrisModel,
-    library: MissionLibrary,
-    usage: UnitUsage,
-    seed: int | np.random.SeedSequence,
-    snapshots: int = 1,
-    duration_s: float = 1.0,
-    wear_coefficient: float = 1.0,
-) -> dict[tuple[str, str], float]:
-    """(mission, phase) -> debris the HP filter captures per hour of that phase [m^3/h], for
-    every phase of the missions the unit flies (share > 0): the mean over ``snapshots``
-    simulated snapshots of ``duration_s`` (new filter, the phase's condition at its mean oil
-    temperature, the unit's pilot and environment intensities). Phases of the same dynamics
-    (:func:`~pcm_phm.scenarios.usage.phase_dynamics`: a ground run, take-off or shutdown flown
-    alike in several missions) share their snapshots: 29 simulated for the library's 38 phases."""
-    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    groups: dict[tuple[Any, ...], list[tuple[str, str]]] = {}
-    for m in sorted(usage.mission_mix):
-        if usage.mission_mix[m] > 0:
-            for p in sorted(library.mission(m).phases):
-                groups.setdefault(phase_dynamics(library.mission(m).phases[p]), []).append((m, p))
-    kids = seq.spawn(len(groups) * snapshots)
-    out: dict[tuple[str, str], float] = {}
-    for j, keys in enumerate(groups.values()):
-        m, p = keys[0]
-        cond = conditions[library.mission(m).phases[p].condition]
-        rates = [
-            simulated_debris_rate(
-                simulate(
-                    0.0, cond, duration_s, kids[j * snapshots + r], unit, mission=m, phase=p,
-                    pilot_intensity=usage.pilot_intensity,
-                    environment_intensity=usage.environment_intensity,
-                ),
-                cond, unit, debris, wear_coefficient,
-            )
-            for r in range(snapshots)
-        ]  # fmt: skip
-        out.update(dict.fromkeys(keys, float(np.mean(rates))))
-    return out
-
-
 def snapshot_source_rates(
     result: Any, condition: Condition, unit: PCMParams, src: DebrisSources
 ) -> NDArray[np.float64]:
@@ -142,8 +100,9 @@ def phase_source_rates(
     film reference, with the wear coefficients ``wear_coefficients`` (pump, actuators): the mean
     of :func:`snapshot_source_rates` over ``snapshots`` simulated snapshots of every phase the
     unit flies (new filter, the phase's condition at its mean oil temperature, the unit's
-    intensities); phases of the same dynamics share their snapshots, as
-    :func:`phase_rate_table`'s (the same seeds give the same snapshots)."""
+    intensities); phases of the same dynamics (:func:`~pcm_phm.scenarios.usage.phase_dynamics`:
+    a ground run, take-off or shutdown flown alike in several missions) share their snapshots:
+    29 simulated for the library's 38 phases."""
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     groups: dict[tuple[Any, ...], list[tuple[str, str]]] = {}
     for m in sorted(usage.mission_mix):

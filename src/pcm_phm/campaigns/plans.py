@@ -11,7 +11,7 @@ design basis, docs/references.md).
   operation is spent in a condition drawn with the shares; the captured debris (Archard) makes
   the occlusion grow; a snapshot is simulated every ``step_fh`` from a new filter until past
   the hazard band. Healthy histories have no debris growth (for false-alarm rates) and run
-  ``min(max_fh, 1.3 x the design life)`` (3900 fh), longer than a failing one; the optional
+  ``min(max_fh, 1.3 x the design life)`` (7800 fh), longer than a failing one; the optional
   ``healthy_max_fh`` shortens them (a cheaper false-alarm fleet, whose rate is then per
   ``healthy_max_fh`` of service rather than per filter life).
 

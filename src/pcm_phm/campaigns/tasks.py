@@ -163,7 +163,7 @@ def _run_history_task(plan: Plan, task: Task) -> pd.DataFrame:
     unit_errors = {k: e for k, spec in unit_sensors if (e := draw_unit_errors(spec, rng_off))}
     step = float(cfg["step_fh"])
     healthy_end_fh = _healthy_end_fh(cfg, debris)
-    flown, t_h, phi_h, cond_h, eol, d_unit = _trajectory(
+    flown, t_h, phi_h, cond_h, eol, _ = _trajectory(
         plan, hid, unit, s_traj, phi_crit, healthy_end_fh + 2.0 * step if healthy else 0.0
     )
     missions = flown is not None

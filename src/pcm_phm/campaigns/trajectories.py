@@ -130,7 +130,7 @@ def mission_trajectory(
 
 FILM_GRID_C = (-60.0, 150.0)
 """Oil temperatures [degC] of the film factor's table (1 K steps, linear in between: within
-1e-4 of the law over the range; the climate's oil stays in it)."""
+1.2e-4 of the law, relative, from -40 degC up, 5e-4 at -60 degC; the climate's oil stays in it)."""
 
 
 def _film(
@@ -236,13 +236,16 @@ def history_life(plan: Plan, unit_index: int) -> dict[str, Any]:
     """A testing plan's unit ``unit_index`` without its snapshots: its ``eol_fh`` (NaN if not
     reached by ``max_fh``) and ``phi_crit``, from the same random streams as its history task
     (the life the database's history of that index has); a mission fleet's also its
-    ``particle_diameter_m`` (the deposit's Sauter mean at the end of its log), ``mission_mix``, ``pilot_intensity`` and
+    ``particle_diameter_m`` (the deposit's Sauter mean at its end of life, else at the end of
+    its log), ``mission_mix``, ``pilot_intensity`` and
     ``environment_intensity``."""
     unit, _, phi_crit, streams = _unit(plan, unit_index)
     flown, _, _, _, eol, d_unit = _trajectory(plan, unit_index, unit, streams[3], phi_crit)
     out: dict[str, Any] = {"eol_fh": eol, "phi_crit": phi_crit}
     if flown is not None:
-        usage = flown[0]
+        usage, log, d_eff = flown
+        at = eol if math.isfinite(eol) else float(log.knots_fh[-1])  # the deposit then
+        d_unit = float(np.interp(at, log.knots_fh, d_eff))
         out.update(particle_diameter_m=d_unit, mission_mix=usage.mission_mix,
                    pilot_intensity=usage.pilot_intensity,
                    environment_intensity=usage.environment_intensity)  # fmt: skip

@@ -78,7 +78,9 @@ to clog ``CLOG_SHARE`` (5 %) of its elements."""
 CONSERVATIVE_FACTORS = (2.0, 4.0)
 """The sensitivity of the saving to how conservative the interval is [-]: condition-based
 replacement is also set against the manual interval divided by each factor (1500 and 750 fh:
-an interval 2x or 4x more conservative than the age at which 5 % clog); always in the sweep."""
+an interval 2x or 4x more conservative than the age at which 5 % clog); always in the sweep.
+A removal happens at the last inspection before the interval (every 100 fh by default), so the
+750 fh interval removes at 700 fh (its row keeps the interval's value)."""
 P_SWEEP = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 """Risk thresholds p of the condition-based sweep [-] (1000 particles resolve 0.001)."""
 CBM_MARGIN_FH = 50.0
@@ -401,7 +403,8 @@ def _savings(
     counts: np.ndarray,
 ) -> list[dict[str, Any]]:
     """Condition-based against each comparator (the best scheduled interval, the Weibull optimum,
-    the manual interval) at equal or lower (development) risk."""
+    the manual interval and the intervals :data:`CONSERVATIVE_FACTORS` times more conservative)
+    at equal or lower (development) risk."""
     out: list[dict[str, Any]] = []
     cbm = [int(i) for i in np.flatnonzero(dev_t["name"].to_numpy() == "condition_based")]
     comparators = [("best scheduled", _best(dev_t, "scheduled"))]

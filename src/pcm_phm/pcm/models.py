@@ -24,7 +24,7 @@ import os
 import tomllib
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -42,18 +42,29 @@ DEFAULT_MODEL = "occlusion"
 """The model of the fleet chain unless its configuration names another."""
 
 
-def physics_clogging_law(phi_crit: float | None = None) -> tuple[float, float]:
+def physics_clogging_law(
+    phi_crit: float | None = None, diameter_m: float | None = None
+) -> tuple[float, float]:
     """(φ_crit, a) of the blocking-plus-cake clogging law of the nominal HP filter.
 
     From the nominal parameter table (no history involved): φ_crit the occlusion at which the
     clean-filter ΔP at rated flow and 40 °C reaches the indicator setting (unless given), and
     a = σ·χ_b·V_crit, the complete-blocking exponent at the debris volume V_crit that gives
     φ_crit (:mod:`pcm_phm.scenarios.debris`); the cake term makes up the rest of −ln(1 − φ_crit).
+    The deposit's diameter ``diameter_m`` [m] defaults to the nominal unit's of a mission fleet
+    (:func:`pcm_phm.campaigns.calibration.nominal_deposit_diameter`: its debris sources' Sauter
+    mean, 3.3 µm; until 2026-12-20 the one-source model's 5 µm, which gave a = 0.80 against the
+    deposit's 0.69).
     """
     params = default_params()
-    debris = DebrisModel()
+    nominal_phi = float(critical_occlusion(params.hp_filter, get_fluid(params.fluid.name)))
     if phi_crit is None:
-        phi_crit = float(critical_occlusion(params.hp_filter, get_fluid(params.fluid.name)))
+        phi_crit = nominal_phi
+    if diameter_m is None:
+        from pcm_phm.campaigns.calibration import nominal_deposit_diameter
+
+        diameter_m = nominal_deposit_diameter(nominal_phi)
+    debris = replace(DebrisModel(), particle_diameter_m=float(diameter_m))
     hp = params.hp_filter
     a_open0 = hp.layer_open_fraction[0] * hp.frontal_area_m2
     sigma = 1.5 * debris.shape_factor / (debris.particle_diameter_m * a_open0)

@@ -34,7 +34,7 @@ EOL_HORIZONS_FH = (
 )
 """Look-aheads h [fh] of the ``p_eol_within_<h>fh`` prediction columns, P(RUL <= h) from the
 RUL distribution (``RULDistribution.cdf``): what a replacement decision needs (the decisions,
-:mod:`pcm_phm.maintenance` interpolates between them). Not tuned: the snapshot step (25 fh) and
+:mod:`pcm_phm.maintenance` interpolates between them). Not tuned: the snapshot step (50 fh) and
 the inspection intervals of a maintenance programme (50-300 fh)."""
 
 

@@ -43,16 +43,17 @@ bench/rul_pooling.py --dir study-output --betas 0.5 --multiples 5 10 20``): ra_l
 K = off / 5 / 10 / 20 (F_co) and 0.906 (F_AS), coverage and α-λ unchanged to 0.001; F_co steps
 above 10 x Δt that the estimate does not explain 5 / 0 / 0 / 7 (F_AS 0 throughout); 10 is the
 largest K with none, the smallest multiple the smoothness figures count."""
-RUL_SPREAD = 1.0
+RUL_SPREAD = 0.8
 """Default factor on the reported RUL distribution's spread about its median [-]
 (:meth:`~pcm_phm.prognosis.rul.RULDistribution.spread`: the calibration of the intervals'
 width; the median, so every RA, does not move). Chosen on the development fleet only (``python
-bench/rul_spread.py --dir study-output --factors 1.2 1.1 1.0 0.9 0.8``, the study's development
-predictions): with the debris sources and the 6000 fh calibration (2026-12-20) 90 % coverage
-0.940 / 0.923 / 0.907 / 0.883 / 0.843 (F_co) and 0.962 / 0.941 / 0.921 / 0.866 / 0.807 (F_AS) at
-1.2 / 1.1 / 1 / 0.9 / 0.8: 1 is nearest 0.90 (0.914), so the filter's own width stands. On the
-former world (one debris source, 3000 fh) the same grid had chosen 0.8 (coverage 0.969 / 0.908
-F_co, 0.977 / 0.931 F_AS at 1 / 0.8)."""
+bench/rul_spread.py --dir study-output --factors 1.0 0.9 0.8 0.7 0.6``, on the study's
+development predictions made with the factor 1): with the debris sources, the 6000 fh life and
+the physics prior's clogging law at the deposit's diameter (2026-12-20), 90 % coverage 0.961 /
+0.949 / 0.926 / 0.887 / 0.817 (F_co) and 0.961 / 0.927 / 0.890 / 0.850 / 0.793 (F_AS) at 1 /
+0.9 / 0.8 / 0.7 / 0.6: 0.8 is nearest 0.90 (0.908). The same grid chose 0.8 on the former world
+(one debris source, 3000 fh: 0.920), and 1.0 on the new world with the prior's law still at the
+former 5 µm debris (0.914; that method's evaluation seed 6600)."""
 THRESHOLDS = ("critical", "zone")
 DEFAULT_MODEL = "occlusion"  # pcm_phm.pcm.models.DEFAULT_MODEL (not imported: numba)
 

@@ -1,5 +1,9 @@
 """Debris generation and HP-filter clogging growth (design basis, docs/references.md).
 
+The one-source model of the paper (the hour-by-hour ``usage = "conditions"`` fleets); a mission
+fleet's debris comes from several sources with capture by size
+(:mod:`pcm_phm.scenarios.debris_sources`), through the same clogging law below.
+
 * Archard's law per actuator: wear volume rate ``dV/dt = k F |v| / H`` with the seal contact
   force ``F = f_seal (p_s + p_load) A`` (pressures and speeds are model inputs) and hardness H.
 * Transport: a share ``lp_pass`` of the debris passes the LP return filter and reaches the HP
@@ -13,8 +17,9 @@
   combined into the equivalent occlusion of the layer-1 cells (the dominant resistance):
   ``1 - phi = (1 - phi_b) / (1 + R_cake / R_cells)``.
 * The wear coefficient ``k`` is calibrated so that the nominal mission mix reaches the
-  critical occlusion at ``target_eol_fh`` flight hours: :data:`NOMINAL_LIFE_FH`, the sourced
-  service life of an aircraft hydraulic pressure-filter element (an estimate for this PCM).
+  critical occlusion at ``target_eol_fh`` flight hours: :data:`NOMINAL_LIFE_FH`, set so that
+  :data:`CLOG_SHARE` of a mission fleet clogs by the sourced replacement interval
+  :data:`INTERVAL_FH` (an estimate for this PCM).
 """
 
 from __future__ import annotations

@@ -60,7 +60,8 @@ SOURCES = ("pump", "actuators", "ingress")
 WEAR_SOURCES = ("pump", "actuators")
 """The sources whose debris is wear (the calibrated Archard coefficient scales them)."""
 G_M_S2 = 9.80665
-QUADRATURE_NODES = 24  # Gauss-Hermite nodes of the size averages (exact to 1e-9 for these laws)
+QUADRATURE_NODES = 24  # Gauss-Hermite nodes of the size averages (the default table's shares
+# within 4e-6 and diameters within 2e-4, relative, of an adaptive quadrature)
 
 
 @dataclass(frozen=True)
@@ -116,7 +117,11 @@ _SHARES = {
 
 def load_debris_sources(path: str | Path | None = None) -> DebrisSources:
     """The debris-source table (default: the packaged ``debris_sources.toml``), every entry
-    checked: a share in [0, 1], every other number finite and > 0 (a gsd > 1, a beta > 1)."""
+    checked: a share in [0, 1], the film's reference temperature finite, every other number
+    finite and > 0 (a gsd > 1, a beta > 1), the n/rev levels >= 0 [g] for conditions of the
+    condition table."""
+    from pcm_phm.scenarios.conditions import default_conditions
+
     if path is None:
         text = resources.files("pcm_phm.scenarios").joinpath("debris_sources.toml").read_text()
         origin = "debris_sources"
@@ -130,22 +135,47 @@ def load_debris_sources(path: str | Path | None = None) -> DebrisSources:
     names = [f.name for f in fields(DebrisSources)]
     missing = [n for n in names if n not in flat]
     if missing:
-        raise InputError(f"{origin}.{missing[0]}", "(missing)", "a value (see the default table)")
+        raise InputError(
+            f"{origin}.{_default_section(missing[0])}.{missing[0]}", "(missing)",
+            "a value (see the default table)",
+        )  # fmt: skip
+    known = set(default_conditions())
     out: dict[str, Any] = {}
     for n in names:
         v, where = flat[n], flat[f"_{n}_path"]
         if n == "nrev_g":
-            if not isinstance(v, dict) or not all(_positive(x, 0.0) for x in v.values()):
+            if not isinstance(v, dict):
                 raise InputError(where, v, "a table condition -> n/rev level >= 0 [g]")
+            for cond, x in v.items():
+                if cond not in known or not _positive(x, 0.0):
+                    raise InputError(
+                        f"{where}.{cond}",
+                        x,
+                        f"an n/rev level >= 0 [g] of a condition of {sorted(known)}",
+                    )
             out[n] = {str(k): float(x) for k, x in v.items()}
+            continue
+        if n == "film_reference_c":
+            if not _positive(v, -math.inf):
+                raise InputError(where, v, "a finite temperature [degC]")
+            out[n] = float(v)
             continue
         lo = 1.0 if n.endswith(("_gsd", "_beta")) else 0.0
         ok = _positive(v, lo) and (n not in _SHARES or v <= 1.0)
-        if not ok or (n not in _SHARES and n != "film_reference_c" and v == lo):
+        if not ok or (n not in _SHARES and v == lo):
             allowed = "a share in [0, 1]" if n in _SHARES else f"a finite number > {lo:g}"
             raise InputError(where, v, allowed)
         out[n] = float(v)
     return DebrisSources(**out)
+
+
+def _default_section(name: str) -> str:
+    """The section of the packaged table that holds ``name`` (for an error's field path)."""
+    text = resources.files("pcm_phm.scenarios").joinpath("debris_sources.toml").read_text()
+    for section, table in tomllib.loads(text).items():
+        if name in table:
+            return section
+    return "?"
 
 
 def _positive(v: Any, lo: float) -> bool:
@@ -178,10 +208,18 @@ def hp_capture_probability(
     (before the HP filter, before the LP filter): ``e_H / (1 - (1 - e_H)(1 - e_L))`` and
     ``(1 - e_L)`` times it. ``lp_beta_factor`` scales the LP element's rated beta - 1 (a unit's
     element). The rest ends in the LP filter."""
-    e_h = capture_fraction(d_m, src.hp_rated_diameter_m, src.hp_rated_beta, src.beta_slope)
+    d = np.asarray(d_m, dtype=float)
+    e_h = capture_fraction(d, src.hp_rated_diameter_m, src.hp_rated_beta, src.beta_slope)
     lp_beta = 1.0 + (src.lp_rated_beta - 1.0) * lp_beta_factor
-    e_l = capture_fraction(d_m, src.lp_rated_diameter_m, lp_beta, src.beta_slope)
-    before_hp = e_h / (1.0 - (1.0 - e_h) * (1.0 - e_l))
+    e_l = capture_fraction(d, src.lp_rated_diameter_m, lp_beta, src.beta_slope)
+    denom = 1.0 - (1.0 - e_h) * (1.0 - e_l)
+    tiny = denom < 1e-12  # both filters pass nearly all of it: the same ratio in beta - 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        before_hp = np.where(tiny, 0.0, e_h / np.where(tiny, 1.0, denom))
+    if np.any(tiny):
+        a = (src.hp_rated_beta - 1.0) * (d / src.hp_rated_diameter_m) ** src.beta_slope
+        b = (lp_beta - 1.0) * (d / src.lp_rated_diameter_m) ** src.beta_slope
+        before_hp = np.where(tiny, a * (1.0 + b) / (a + b + a * b), before_hp)
     return np.asarray(before_hp), np.asarray((1.0 - e_l) * before_hp)
 
 

@@ -6,32 +6,35 @@ independent flight conditions with flights:
 1. **Usage.** Each unit draws its mission mix, pilot intensity and environment (turbulence)
    intensity (:func:`pcm_phm.scenarios.missions.draw_usage`).
 2. **Wear per phase.** One snapshot of every phase the unit flies is simulated with the unit's
-   own parameters and intensities (:func:`pcm_phm.campaigns.debris_rates.phase_rate_table`);
-   Archard's law on its simulated actuator speeds and supply pressure gives the debris the HP
-   filter captures per hour of that phase
-   (:func:`pcm_phm.scenarios.debris.simulated_debris_rate`; the LP stage and the capture
-   efficiency as everywhere). The error of that sampling, measured on the nominal unit
-   over 8 seeds: a phase's 1-s rate scatters by 7-33 % (median 16 %); a mission's expected rate
-   by 6-19 % (offshore, with its long cruises, the most); the fleet mix's by 7.9 %. For one unit
-   it is a fixed part of its own wear rate, like its wear coefficient (25 %).
+   own parameters and intensities
+   (:func:`pcm_phm.campaigns.debris_rates.phase_source_rates`): Archard's law on its pump's
+   sliding pairs (simulated outlet pressure and swash angle) and on its actuators' seals
+   (simulated speeds, supply pressure and the phase's n/rev micro-slip) gives the wear of each
+   source per hour of that phase (:mod:`pcm_phm.scenarios.debris_sources`). The sampling error
+   of one 1-s snapshot, measured on the nominal unit over 8 seeds with the seals alone: a
+   phase's rate scattered by 7-33 % (median 16 %), the fleet mix's by 7.9 %.
 3. **Flights.** Flights follow one another (:func:`fly`), each a mission drawn from the unit's
    mix, its phases and durations drawn from the mission table
    (:func:`pcm_phm.scenarios.missions.draw_flight`); a flight's wear is the sum over its phases
-   of rate x duration, times a flight-to-flight activity factor (the uncertainty table's
-   ``speed_rel_std``, as the hour-by-hour draw uses), the one draw that also scales the pilot's
-   inputs in the flight's monitoring snapshots. The time axis is operating hours, ground
-   runs included.
+   of rate x duration x the film factor at that flight's oil temperature, times a
+   flight-to-flight activity factor (the uncertainty table's ``speed_rel_std``, as the
+   hour-by-hour draw uses), the one draw that also scales the pilot's inputs in the flight's
+   monitoring snapshots; the fluid lost by external leakage is topped up when the level switch
+   reads low, and its particles are the third source (:class:`Servicing`). What the HP filter
+   holds of each source is its size-averaged capture. The time axis is operating hours,
+   ground runs included.
 4. **Oil temperature.** Each unit has a base climate and each flight its ambient temperature
    (:class:`ThermalModel`); the oil starts a flight at the ambient (a cold start at -40 degC is
    possible) and warms with a first-order lag towards the phase's operating temperature, raised
    on a hot day: the ground run is the warm-up, and a hot day's cruise reaches about 90 degC.
-5. **Particle size.** Each unit's debris has its own mean particle diameter (lognormal about
-   the debris model's, ``[testing] particle_size_rel_std``): the same wear clogs a filter faster
-   with finer debris.
+5. **Particle size.** Each source's debris has its own size distribution, each unit its own
+   median sizes (the debris-source table's spread); the deposit's Sauter mean diameter follows
+   from what the HP filter holds of each: the same volume clogs a filter faster when finer.
 6. **Calibration.** The Archard coefficient is solved so that the nominal unit (nominal
-   parameters, intensities 1) flying the fleet's nominal mix reaches its critical occlusion at
-   the debris model's ``target_eol_fh`` (:func:`nominal_mission_rate`); every unit's life is
-   then what its simulated flying gives.
+   parameters and debris parameters, intensities 1) flying the fleet's nominal mix reaches its
+   critical occlusion at the debris model's ``target_eol_fh`` (:func:`nominal_mission_rate`),
+   the life at which 5 % of the fleet clogs by the replacement interval; every unit's life is
+   then what its simulated flying and its own debris parameters give.
 
 Nothing here reads a monitoring snapshot: the wear of a flight and its monitoring snapshots
 share the unit and its flights, and the testing plan simulates the snapshots.
@@ -46,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from pcm_phm.errors import InputError
 from pcm_phm.scenarios.missions import (
     FlightPhase,
     Mission,
@@ -246,6 +250,16 @@ def fly(
     Sauter diameter; NaN without), ends the log early when it returns true: the flights flown
     are those of the full log (each flight's draws come after the previous flight's), only
     fewer."""
+    if capture is None and (film is not None or servicing is not None or diameters_m is not None):
+        raise InputError(
+            "capture", None, "the captured share per source, with film, servicing or diameters_m"
+        )
+    width = max((np.atleast_1d(r).size for r in rates.values()), default=0)
+    if servicing is not None and capture is not None and len(capture) != width + 1:
+        raise InputError(
+            "capture", list(capture),
+            f"{width + 1} shares: one per wear source of the rates, then the servicing fluid's",
+        )  # fmt: skip
     starts, ends, names, flights, ambient, activity = [], [], [], [], [], []
     base_c = thermal.draw_base_c(rng) if thermal is not None else math.nan
     share = np.zeros(0) if capture is None else np.asarray(capture, dtype=float)

@@ -42,7 +42,8 @@ class StationConfig:
     fluid : str
         Fluid of the theoretical viscosity law μ_th(T) used by ``"rated"``.
     block_fh : float
-        Block length of the monitor [fh] (default 25 fh, the testing database's snapshot step).
+        Block length of the monitor [fh] (default 25 fh, the testing database's snapshot step
+        until the 6000 fh calibration doubled it to 50 fh; a setting for recorded fleets, kept).
     particles : int
         Particles of each unit's filter [-].
     seed : int

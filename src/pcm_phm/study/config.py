@@ -69,7 +69,7 @@ DEFAULT_CONFIG: dict[str, Any] = {
     "prognosis": {"particles": 1000, "method": "first_passage"},  # development DB
     # Maintenance decisions (pcm_phm.maintenance): fleet of the policy comparison;
     # feature None = the first of [study] features. Costs: maintenance/costs.toml. 25 years (an
-    # airframe's service life, estimate) at 600 fh a year: five 3000 fh design lives each.
+    # airframe's service life, estimate) at 600 fh a year: 2.5 design lives of 6000 fh each.
     "maintenance": {
         "helicopters": 100,
         "years": 25.0,
@@ -129,20 +129,20 @@ QUICK_OVERRIDES: dict[str, Any] = {
     # 30 s when busy), no diagnosis (its databases of run-to-failure filter histories: > 1 min)
     "fault_study": {"enabled": True, "histories": 1, "filter_histories": 0},
 }
-EVALUATION_SEED_OFFSET = 6600
-"""Default evaluation-fleet master seed = study seed + 6600; the development fleet uses study
+EVALUATION_SEED_OFFSET = 7700
+"""Default evaluation-fleet master seed = study seed + 7700; the development fleet uses study
 seed + 1, so the two never share a seed (an explicit ``[evaluation] seed`` must differ too).
 Until the pooled prognosis was frozen the offset was 1000: that fleet (seed 1000) was read for
 the published figures of seven studies; seed 2200 was read once for the pooled prognosis; seed
 3300 once for the temporal pooling of the reported RUL (``rul_pool``); with the bound on the
 median's unexplained steps (``rul_max_step``) seed 4400, and with the calibrated width of the
 reported intervals (``rul_spread``) seed 5500, and with the debris sources and the life
-calibrated to the replacement interval (a changed world, 2026-12-20) seed 6600, each a seed no
-exploration had used. Every evaluation seed and what was read of it: ``docs/results.md``."""
+calibrated to the replacement interval (a changed world, 2026-12-20) seed 6600, and with the
+physics prior's clogging law at the deposit's diameter and the width re-chosen seed 7700, each a
+seed no exploration had used. Every evaluation seed and what was read of it: ``docs/results.md``."""
 _ALLOWED = {k: set(v) for k, v in DEFAULT_CONFIG.items()}
 # testing-database options a study may set beyond its defaults (pcm_phm.campaigns.plans):
-# the debris source of a conditions fleet, a mission fleet's climate, particle-size spread and
-# longest history
+# the debris source of a conditions fleet, a mission fleet's climate and longest history
 _ALLOWED["testing"] |= {"debris_source", "climate", "max_fh"}
 _ALLOWED["feature_selection"] |= {"condition_shares"}  # default: the monitor's (_monitor_shares)
 # the chain's settings a study may set beyond its defaults: every PipelineConfig field with a
