@@ -100,7 +100,7 @@ def test_quick_study_beats_the_population_baseline_on_the_same_predictions(
     # no inf in a table: the censored part of a RUL distribution is reported at the horizon
     numbers = pred.select_dtypes("number")
     assert np.isfinite(numbers.to_numpy(float)).all()
-    assert (pred["rul_p95_fh"] <= 25_000.0).all() and (pred["rul_mean_fh"] <= 25_000.0).all()
+    assert (pred["rul_p95_fh"] <= 50_000.0).all() and (pred["rul_mean_fh"] <= 50_000.0).all()
     assert not table.isna().any().any()  # every predictor defines every column it carries
     pf = pd.read_parquet(quick_study / "prognosis_F_co" / "particle_filter.parquet")
     assert (

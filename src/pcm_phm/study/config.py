@@ -116,7 +116,9 @@ QUICK_OVERRIDES: dict[str, Any] = {
         "windows": 2,
     },
     "evaluation": {"histories": 4, "healthy_histories": 3},
-    "prognosis": {"particles": 300},
+    # the study's 1000 particles: at 300 one quick history's filter collapsed (degradation std
+    # 0.006 at an error of 0.2) once the prior's law moved to the deposit's diameter; 1000 cost
+    # the quick study nothing measurable (93 s either way)
     "maintenance": {"helicopters": 20, "years": 5.0},
     "sensor_study": {
         "accuracies_fs": [0.001, 0.01],
