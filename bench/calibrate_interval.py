@@ -22,24 +22,12 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from fleet_life import unit_life  # the same per-unit life (bench/fleet_life.py, beside it)
 from scipy import stats
 
 from pcm_phm.evaluation.intervals import clopper_pearson
 from pcm_phm.scenarios.debris import CLOG_SHARE, CLOG_SHARES, INTERVAL_FH, DebrisModel
 from pcm_phm.scenarios.debris_sources import SOURCES
-
-
-def _life(args: tuple[int, int, int]) -> tuple[float, list[float]]:
-    from pcm_phm.campaigns.plans import testing_plan
-    from pcm_phm.campaigns.trajectories import _trajectory, _unit
-
-    units, seed, i = args
-    plan = testing_plan(units, 0, seed=seed, config={"testing": {"usage": "missions"}})
-    unit, _, phi_crit, streams = _unit(plan, i)
-    flown, _, _, _, eol, _ = _trajectory(plan, i, unit, streams[3], phi_crit)
-    log = flown[1]
-    t_end = eol if math.isfinite(eol) else float(log.knots_fh[-1])
-    return eol, log.captured_at(t_end).tolist()
 
 
 def main() -> None:
@@ -51,7 +39,8 @@ def main() -> None:
     target = DebrisModel().target_eol_fh
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
-        out = list(pool.map(_life, [(args.units, args.seed, i) for i in range(args.units)]))
+        jobs = [({"usage": "missions"}, args.units, args.seed, i) for i in range(args.units)]
+        out = list(pool.map(unit_life, jobs))
     lives = np.array([o[0] for o in out])
     captured = np.array([o[1] for o in out])
     ok = lives[np.isfinite(lives)]

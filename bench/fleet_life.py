@@ -29,7 +29,10 @@ from pcm_phm.scenarios.debris import INTERVAL_FH, DebrisModel
 from pcm_phm.scenarios.debris_sources import SOURCES
 
 
-def _life(args: tuple[dict, int, int, int]) -> tuple[float, list[float]]:
+def unit_life(args: tuple[dict, int, int, int]) -> tuple[float, list[float]]:
+    """(end of life [h], debris the HP filter holds of each source then [m^3]) of unit ``i`` of a
+    testing plan of ``units`` units, seed ``seed`` and ``[testing]`` config ``cfg``: the database
+    history's own draws (``args`` = (cfg, units, seed, i); a conditions fleet holds no sources)."""
     from pcm_phm.campaigns.plans import testing_plan
     from pcm_phm.campaigns.trajectories import _trajectory, _unit
 
@@ -109,7 +112,7 @@ def main() -> None:
         t0 = time.perf_counter()
         with ProcessPoolExecutor(args.workers) as pool:
             out = list(
-                pool.map(_life, [(cfg, args.units, args.seed, i) for i in range(args.units)])
+                pool.map(unit_life, [(cfg, args.units, args.seed, i) for i in range(args.units)])
             )
         dt = (time.perf_counter() - t0) / args.units * args.workers
         lives = np.array([o[0] for o in out])
